@@ -1,0 +1,82 @@
+"""The one Policy protocol every pilot, assistant and crash predictor follows.
+
+The engine keeps a per-trial history of physics steps (200 Hz) with the columns of `HISTORY_COLUMNS`
+and hands each policy, at the policy's own `sample_rate_hz`, a window of the last
+`window_samples` samples taken at that rate (oldest first, newest = the current state).
+Its output is held between updates (a 50-Hz policy acts on every 4th 5-ms step).
+
+Window array: shape (B, window_samples, 4), float64, columns
+    THETA   θ in rad
+    OMEGA   ω in rad/s
+    D       the deflection executed on the step that led to that sample (VIP sign, in [−1, 1]):
+            the most recent deflection known when the state was sensed, as in REF and in the
+            MARS rows (joystick beside state); the current step's deflection is not chosen yet
+    DESTAB  1.0 if that executed deflection was destabilizing, else 0.0
+After a reset (trial start or crash), the window is filled with the reset state (d = 0): a model
+never sees the state from before the crash.
+
+`act` returns shape (B,): a deflection for pilots and assistants (clipped to [−1, 1] by the engine),
+a crash probability in [0, 1] for crash predictors. `rows` says which trials of the cell the batch
+holds (the engine may pass a subset, e.g. only trials where the crash predictor can change the
+decision); stateful policies index their state with it.
+"""
+from __future__ import annotations
+
+import math
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+THETA, OMEGA, D, DESTAB = 0, 1, 2, 3
+HISTORY_COLUMNS = ("theta_rad", "omega_rad_s", "d", "destab")
+
+
+def window_samples(window_s: float, sample_rate_hz: float, include_current: bool = True) -> int:
+    """Samples in a window of window_s seconds at sample_rate_hz.
+
+    With include_current (DL models): int(window_s·rate) + 1 (0 s → 1, 0.2 s at 50 Hz → 11).
+    Without (the crash predictor): int(window_s·rate) (1.0 s at 50 Hz → 50).
+    """
+    n = int(math.floor(window_s * sample_rate_hz + 1e-9))
+    return n + 1 if include_current else max(n, 1)
+
+
+@runtime_checkable
+class Policy(Protocol):
+    name: str
+    sample_rate_hz: float
+    window_s: float
+    future_s: float
+    window_samples: int
+
+    def reset(self, n_trials: int, rngs: list[np.random.Generator]) -> None:
+        """Start a batch of n_trials trials; rngs[i] is trial i's own generator for this policy."""
+
+    def on_crash(self, rows: np.ndarray) -> None:
+        """Trials `rows` just crashed and were reset: drop any state that refers to before."""
+
+    def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Return one output per row of the batch, shape (len(rows),)."""
+
+
+class StatelessPolicy:
+    """Base for policies without per-trial state (networks, analytic controllers)."""
+
+    name = "policy"
+    sample_rate_hz = 50.0
+    window_s = 0.0
+    future_s = 0.0
+
+    @property
+    def window_samples(self) -> int:
+        return window_samples(self.window_s, self.sample_rate_hz)
+
+    def reset(self, n_trials: int, rngs: list[np.random.Generator]) -> None:
+        self.n_trials = n_trials
+        self.rngs = rngs
+
+    def on_crash(self, rows: np.ndarray) -> None:
+        pass
+
+    def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
