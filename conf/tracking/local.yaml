@@ -1,0 +1,6 @@
+# MLflow store on this machine (relative paths are taken from the directory you run in).
+uri: sqlite:///outputs/mlflow.db
+artifact_root: outputs/mlartifacts
+experiment: vip
+log_trials: true               # per-step trial logs (parquet, zstd) as artifacts
+log_plots: true                # phase plot per cell

@@ -1,0 +1,27 @@
+# Train one model and register it: python -m vip.train model=<kind>/<name> [profile=quick|paper]
+#   kinds: dl/ (digital twins and DL assistants), rl/ (SAC, DDPG, BC, AIRL), crash/ (crash predictor)
+defaults:
+  - model: ???
+  - data: default
+  - physics: pyvip
+  - tracking: local
+  - _self_
+  - experiment: null
+  - override hydra/launcher: joblib
+
+profile: quick                 # quick: minutes, for CI and trying things out; paper: the study's budgets
+seed: 0
+
+hydra:
+  run:
+    dir: outputs/train/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
+  sweep:
+    dir: outputs/train-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
+  launcher:
+    n_jobs: 2
+  callbacks:
+    mlflow:
+      _target_: vip.tracking.SweepTracking

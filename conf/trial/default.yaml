@@ -1,0 +1,9 @@
+# Trials of one cell and the pilot's response to suggestions (paper §4.3, DESIGN §4).
+n_trials: 3
+duration_s: 30.0               # simulated seconds (6000 steps of 5 ms)
+seed: 0                        # trial i of every cell of a pilot uses streams derived from (seed, i)
+first_trial: 0                 # index of the first trial (for extending a cell with more trials)
+acceptance_prob: 0.8           # P(the pilot executes the delayed suggestion) per step
+reaction_delay_s: 0.4          # τ = reaction_delay_s + U(−jitter, +jitter), drawn per suggestion episode
+reaction_delay_jitter_s: 0.05
+execution_noise: 0.05          # half-width of the uniform noise added to executed suggestions

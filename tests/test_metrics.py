@@ -1,0 +1,310 @@
+"""Hand-computed checks of every per-trial metric, the score and the paired statistics."""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from vip import metrics
+from vip.metrics import aggregate, holm, paired_differences, per_trial, score
+from vip.policies.analytic import PDAssistant, PDPilot
+from vip.sim.engine import TrialParams, simulate
+from vip.sim.physics import PhysicsParams
+
+
+def make_frame(theta, omega=None, d=None, *, trial=0, crash=(), reset=(0,), triggered=None, actor=None):
+    """A per-step log of one trial in the engine's column layout (degrees, deg/s)."""
+    n = len(theta)
+    omega = np.zeros(n) if omega is None else np.asarray(omega, float)
+    d = np.zeros(n) if d is None else np.asarray(d, float)
+    flag = lambda idx: np.isin(np.arange(n), list(idx))  # noqa: E731
+    return pd.DataFrame({
+        "trial": trial, "step": np.arange(n), "t_s": np.arange(n) * 0.005,
+        "theta_deg": np.asarray(theta, float), "omega_deg_s": omega, "d": d,
+        "actor": np.ones(n, np.int8) if actor is None else np.asarray(actor, np.int8),
+        "pilot_action": d, "assistant_action": np.nan,
+        "destabilizing": metrics.destabilizing(theta, omega, d),
+        "crash_prob": np.nan,
+        "triggered": np.zeros(n, bool) if triggered is None else np.asarray(triggered, bool),
+        "reset": flag(reset), "crash": flag(crash),
+    })
+
+
+def one(frame, definitions="paper") -> pd.Series:
+    out = per_trial(frame, definitions)
+    assert len(out) == 1
+    return out.iloc[0]
+
+
+# --- deflection classes ----------------------------------------------------------------------
+
+# (θ, ω, d, destabilizing, anticipatory paper, anticipatory REF)
+SIGN_CASES = [
+    (+10, +5, +0.5, True, False, False),   # all the same sign: destabilizing
+    (-10, -5, -0.5, True, False, False),
+    (+10, -5, +0.5, False, True, True),    # θ, d agree, ω opposite: anticipatory (braking)
+    (-10, +5, -0.5, False, True, True),
+    (+10, +5, -0.5, False, False, True),   # ordinary correction: REF calls it anticipatory
+    (-10, -5, +0.5, False, False, True),
+    (+10, -5, -0.5, False, False, False),  # d with ω, against θ
+    (-10, +5, +0.5, False, False, False),
+    (+10, +5, 0.0, False, False, True),    # d = 0: never destab/anticip in the paper
+    (+10, 0.0, +0.5, False, False, True),  # ω = 0
+    (0.0, +5, +0.5, False, False, False),  # θ = 0
+    (0.0, 0.0, 0.0, False, False, False),  # REF's PyVIP flag would be 1 here; ours is 0
+]
+
+
+@pytest.mark.parametrize("theta,omega,d,destab,antic_paper,antic_ref", SIGN_CASES)
+def test_deflection_classes_every_sign_combination(theta, omega, d, destab, antic_paper, antic_ref):
+    assert bool(metrics.destabilizing(theta, omega, d)) is destab
+    assert bool(metrics.anticipatory(theta, omega, d, "paper")) is antic_paper
+    assert bool(metrics.anticipatory(theta, omega, d, "ref")) is antic_ref
+
+
+def test_pct_destab_and_anticip_denominator_is_all_steps():
+    th, om, d, *_ = zip(*SIGN_CASES)
+    row = one(make_frame(th, om, d))
+    n = len(SIGN_CASES)  # 12 steps, 2 destab, 2 anticip (paper), 6 anticip (REF)
+    assert row["pct_destab"] == pytest.approx(100 * 2 / n)
+    assert row["pct_anticip"] == pytest.approx(100 * 2 / n)
+    assert one(make_frame(th, om, d), "ref")["pct_anticip"] == pytest.approx(100 * 6 / n)
+
+
+def test_ref_and_paper_definitions_differ_on_built_case():
+    # corrective deflections (against θ and ω) and a dip from 15° to 10°
+    f = make_frame([15, 14, 10, 9], omega=[5, 5, 5, 5], d=[-0.5, -0.5, -0.5, -0.5])
+    paper, ref = one(f, "paper"), one(f, "ref")
+    assert paper["pct_anticip"] == 0.0 and ref["pct_anticip"] == 100.0
+    assert paper["recoveries"] == 0 and ref["recoveries"] == 1  # 11.46° threshold crossed
+    assert paper["pct_destab"] == ref["pct_destab"] == 0.0
+    assert metrics.DEFINITIONS["ref"].recovery_threshold_deg == pytest.approx(11.459, abs=1e-3)
+    with pytest.raises(ValueError):
+        per_trial(f, "nope")
+
+
+# --- counts -------------------------------------------------------------------------------------
+
+def test_crashes_counted_from_crash_flags():
+    f = make_frame([10, 40, 59, 12, 30, 58, 8], crash=(2, 5), reset=(0, 3, 6))
+    assert one(f)["crashes"] == 2
+
+
+def test_recovery_sequence():
+    # out at 25, back at 15 (1); out at 22, back at 19 (2); exactly 20 counts as within
+    assert one(make_frame([10, 25, 30, 15, 5, 22, 19]))["recoveries"] == 2
+    assert one(make_frame([25, 20]))["recoveries"] == 1
+    assert one(make_frame([20, 25, 21]))["recoveries"] == 0  # still beyond at the end
+
+
+def test_crash_in_the_middle_of_would_be_recovery_is_not_a_recovery():
+    # excursion 25→40→59 ends in a crash; the next row is the reset state at 10° (not a
+    # recovery); the second excursion 25→15 is a recovery.
+    f = make_frame([10, 25, 40, 59, 10, 25, 15], crash=(3,), reset=(0, 4))
+    row = one(f)
+    assert row["crashes"] == 1 and row["recoveries"] == 1
+    # without the crash flag the 59→10 transition would count: the flag is what matters
+    assert one(make_frame([10, 25, 40, 59, 10, 25, 15]))["recoveries"] == 2
+
+
+def test_recoveries_do_not_cross_trial_boundaries():
+    f = pd.concat([make_frame([10, 25, 30], trial=0), make_frame([10, 12, 25, 5], trial=1)])
+    out = per_trial(f)
+    assert list(out.index) == [0, 1]
+    assert list(out["recoveries"]) == [0, 1]
+
+
+# --- moments ------------------------------------------------------------------------------------
+
+def test_moments_on_four_samples():
+    f = make_frame([1, -1, 3, 5], omega=[1, 2, 3, 4], d=[0.5, -0.5, 0.0, 1.0])
+    row = one(f)
+    assert row["mean_abs_theta_deg"] == pytest.approx(2.5)
+    assert row["sd_theta_deg"] == pytest.approx(math.sqrt(5.0))  # mean 2, devs −1 −3 1 3, ddof 0
+    assert row["mean_abs_omega_deg_s"] == pytest.approx(2.5)
+    assert row["sd_omega_deg_s"] == pytest.approx(math.sqrt(1.25))
+    assert row["rms_omega_deg_s"] == pytest.approx(math.sqrt(7.5))  # (1+4+9+16)/4
+    assert row["mean_abs_d"] == pytest.approx(0.5)
+
+
+def test_sd_uses_signed_omega_not_abs():
+    row = one(make_frame([0, 0, 0, 0], omega=[2, -2, 2, -2]))
+    assert row["sd_omega_deg_s"] == pytest.approx(2.0)
+    assert row["mean_abs_omega_deg_s"] == pytest.approx(2.0)
+    assert row["rms_omega_deg_s"] == pytest.approx(2.0)
+
+
+def test_pct_triggered_and_pct_assistant():
+    f = make_frame([13, 14, 5, 4], triggered=[True, True, True, False], actor=[1, 3, 3, 1])
+    row = one(f)
+    assert row["pct_triggered"] == pytest.approx(75.0)
+    assert row["pct_assistant"] == pytest.approx(50.0)
+
+
+def test_row_order_does_not_matter():
+    f = pd.concat([make_frame([10, 25, 15, 30], omega=[1, -2, 3, 4], d=[0.1, 0.2, -0.3, 0.4], trial=t)
+                   for t in (3, 1)])
+    shuffled = f.sample(frac=1.0, random_state=1)
+    pd.testing.assert_frame_equal(per_trial(f).sort_index(), per_trial(shuffled))
+
+
+def test_columns_and_units_named():
+    out = per_trial(make_frame([1, 2]))
+    assert tuple(out.columns) == metrics.METRICS
+    assert out.index.name == "trial"
+
+
+# --- aggregate and score --------------------------------------------------------------------------
+
+def test_aggregate_sums_counts_and_averages_the_rest():
+    pt = pd.DataFrame({"crashes": [1, 2, 4], "recoveries": [0, 3, 3], "pct_destab": [10, 20, 60],
+                       "mean_abs_theta_deg": [3, 6, 9]}, index=pd.Index([0, 1, 2], name="trial"))
+    agg = aggregate(pt)
+    assert agg == {"crashes": 7.0, "recoveries": 6.0, "pct_destab": 30.0, "mean_abs_theta_deg": 6.0}
+
+
+def test_score_equation_2_by_hand():
+    task = {"mean_abs_theta_deg": 12.0, "crashes": 3, "pct_destab": 20.0, "pct_anticip": 10.0,
+            "recoveries": 4}
+    # (60−12)/60 + (1 − 3/90) + (1 − 0.2) + 0.1 + (4/8 − 3/6) = 0.8 + 0.966667 + 0.8 + 0.1 + 0
+    assert score(task, max_recoveries=8, max_crashes=6) == pytest.approx(2.6666666667)
+    assert score(pd.Series(task), 4, 3) == pytest.approx(0.8 + 87 / 90 + 0.8 + 0.1 + 1 - 1)
+
+
+def test_score_guards_zero_maxima_and_rejects_inconsistent_ones():
+    task = {"mean_abs_theta_deg": 6.0, "crashes": 0, "pct_destab": 0.0, "pct_anticip": 0.0,
+            "recoveries": 0}
+    assert score(task, 0, 0) == pytest.approx(0.9 + 1 + 1 + 0)
+    with pytest.raises(ValueError):
+        score({**task, "crashes": 2}, max_recoveries=0, max_crashes=1)
+
+
+# --- paired statistics ---------------------------------------------------------------------------
+
+def _cells():
+    solo = pd.DataFrame({"crashes": [5, 7, 6, 9, 4, 8], "rms_omega_deg_s": [80, 95, 70, 88, 91, 77.0]},
+                        index=pd.Index(range(6), name="trial"))
+    assisted = pd.DataFrame({"crashes": [3, 6, 6, 5, 5, 4], "rms_omega_deg_s": [70, 90, 72, 80, 85, 70.0]},
+                            index=pd.Index(range(6), name="trial"))
+    return assisted, solo
+
+
+def test_paired_tests_match_scipy():
+    assisted, solo = _cells()
+    out = paired_differences(assisted, solo)
+    for m in ("crashes", "rms_omega_deg_s"):
+        a, b = assisted[m].to_numpy(float), solo[m].to_numpy(float)
+        assert out.loc[m, "t_p"] == pytest.approx(stats.ttest_rel(a, b).pvalue, rel=1e-12)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            assert out.loc[m, "wilcoxon_p"] == pytest.approx(stats.wilcoxon(a - b).pvalue, rel=1e-12)
+        assert out.loc[m, "mean_diff"] == pytest.approx((a - b).mean())
+        assert out.loc[m, "mean_assisted"] == pytest.approx(a.mean())
+        assert out.loc[m, "mean_solo"] == pytest.approx(b.mean())
+        assert out.loc[m, "n"] == 6
+    # crashes diffs −2 −1 0 −4 1 −4: mean −5/3; p of the t-test by hand: t = mean/(sd/√n), df 5
+    diff = np.array([-2, -1, 0, -4, 1, -4.0])
+    t = diff.mean() / (diff.std(ddof=1) / math.sqrt(6))
+    assert out.loc["crashes", "t_p"] == pytest.approx(2 * stats.t.sf(abs(t), 5))
+
+
+def test_cohens_dz_by_hand():
+    assert metrics.cohens_dz([1, 2, 3, 4]) == pytest.approx(2.5 / math.sqrt(5 / 3))
+    assert math.isnan(metrics.cohens_dz([2, 2, 2]))
+    assert math.isnan(metrics.cohens_dz([1.0]))
+
+
+def test_all_zero_differences_give_nan_with_reason_and_no_warnings():
+    a = pd.DataFrame({"crashes": [0, 0, 0], "pct_destab": [1.0, 2.0, 3.0]})
+    b = pd.DataFrame({"crashes": [0, 0, 0], "pct_destab": [2.0, 3.0, 4.0]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = paired_differences(a, b)
+    assert math.isnan(out.loc["crashes", "t_p"]) and math.isnan(out.loc["crashes", "wilcoxon_p"])
+    assert "all differences zero" in out.loc["crashes", "note"]
+    assert "constant" in out.loc["pct_destab", "note"]  # diffs all −1: t undefined
+    assert out.loc["pct_destab", "wilcoxon_p"] == pytest.approx(0.25)  # exact, n = 3, all one sign
+    assert out.loc["pct_destab", "ci_low"] == out.loc["pct_destab", "ci_high"] == -1.0
+    one_pair = paired_differences(a.iloc[:1], b.iloc[:1])
+    assert "n < 2" in one_pair.loc["pct_destab", "note"]
+
+
+def test_bootstrap_ci_is_seeded_and_brackets_the_mean():
+    assisted, solo = _cells()
+    x = paired_differences(assisted, solo, seed=0)
+    y = paired_differences(assisted, solo, seed=0)
+    z = paired_differences(assisted, solo, seed=1)
+    pd.testing.assert_frame_equal(x, y)
+    assert not np.allclose(x[["ci_low", "ci_high"]], z[["ci_low", "ci_high"]])
+    cont = np.random.default_rng(5).normal(size=20)
+    assert metrics.bootstrap_ci(cont, seed=0) != metrics.bootstrap_ci(cont, seed=1)
+    assert (x["ci_low"] <= x["mean_diff"]).all() and (x["mean_diff"] <= x["ci_high"]).all()
+    # same resamples as a hand-rolled percentile bootstrap
+    diff = (assisted["crashes"] - solo["crashes"]).to_numpy(float)
+    rng = np.random.default_rng(0)
+    means = diff[rng.integers(0, 6, size=(2000, 6))].mean(axis=1)
+    assert x.loc["crashes", "ci_low"] == pytest.approx(np.percentile(means, 2.5))
+    assert x.loc["crashes", "ci_high"] == pytest.approx(np.percentile(means, 97.5))
+
+
+def test_pairing_by_index_and_mismatch_rejected():
+    assisted, solo = _cells()
+    out = paired_differences(assisted.iloc[::-1], solo)  # order must not matter
+    pd.testing.assert_series_equal(out["t_p"], paired_differences(assisted, solo)["t_p"])
+    with pytest.raises(ValueError):
+        paired_differences(assisted.iloc[:5], solo)
+
+
+def test_holm_known_example_and_nan():
+    # sorted 0.005 0.01 0.03 0.04 → ×4 ×3 ×2 ×1 = 0.02 0.03 0.06 0.04 → monotone 0.02 0.03 0.06 0.06
+    np.testing.assert_allclose(holm([0.01, 0.04, 0.03, 0.005]), [0.03, 0.06, 0.06, 0.02])
+    out = holm([0.01, np.nan, 0.04])  # m = 2
+    np.testing.assert_allclose(out, [0.02, np.nan, 0.04])
+    s = holm(pd.Series([0.5, 0.9], index=["crashes", "pct_destab"]))
+    assert list(s.index) == ["crashes", "pct_destab"] and list(s) == [1.0, 1.0]
+
+
+# --- the real engine -----------------------------------------------------------------------------
+
+def test_metrics_on_real_engine_run():
+    log = simulate(PhysicsParams(), TrialParams(n_trials=2, duration_s=2.0, seed=3),
+                   PDPilot(delay_s=0.45, noise_sd=0.3), PDAssistant())
+    frame = log.to_frame()
+    recomputed = metrics.destabilizing(frame["theta_deg"], frame["omega_deg_s"], frame["d"])
+    np.testing.assert_array_equal(recomputed.to_numpy(), frame["destabilizing"].to_numpy())
+    out = per_trial(frame)
+    assert list(out.index) == [0, 1]
+    assert np.isfinite(out.to_numpy(float)).all()
+    assert ((out[["pct_destab", "pct_anticip", "pct_triggered", "pct_assistant"]] >= 0).all().all())
+    assert (out["crashes"] == frame.groupby("trial")["crash"].sum()).all()
+    assert (out["mean_abs_theta_deg"] - frame.groupby("trial")["theta_deg"].apply(lambda x: x.abs().mean())
+            ).abs().max() < 1e-9
+    assert (out["sd_omega_deg_s"] - frame.groupby("trial")["omega_deg_s"].std(ddof=0)).abs().max() < 1e-9
+    assert np.isfinite(list(aggregate(out).values())).all()
+
+
+def test_per_trial_is_fast_on_a_30_by_6000_cell():
+    rng = np.random.default_rng(0)
+    B, N = 30, 6000
+    n = B * N
+    frame = pd.DataFrame({
+        "trial": np.repeat(np.arange(B), N), "step": np.tile(np.arange(N), B),
+        "theta_deg": rng.normal(0, 20, n), "omega_deg_s": rng.normal(0, 60, n),
+        "d": rng.uniform(-1, 1, n), "actor": rng.choice(np.array([1, 3], np.int8), n),
+        "triggered": rng.uniform(size=n) < 0.3, "reset": np.zeros(n, bool),
+        "crash": rng.uniform(size=n) < 0.001,
+    })
+    per_trial(frame)  # warm-up
+    best = min(_timed(per_trial, frame) for _ in range(3))
+    assert best < 0.05, f"per_trial took {best * 1e3:.1f} ms"
+
+
+def _timed(fn, *args) -> float:
+    t = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t

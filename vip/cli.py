@@ -1,0 +1,123 @@
+"""Command-line front door shared by the Hydra apps: compose and validate before running.
+
+Hydra reports a bad override with a multi-line message and a stack-trace hint, and a value out of
+range would only surface inside a job. `preflight` composes the config of every combination a
+sweep will run (command-line sweeps and `hydra.sweeper.params`) and validates each, turning the
+first problem into one line and exit code 2 — before a store, run or output folder is touched.
+"""
+from __future__ import annotations
+
+import itertools
+import sys
+from typing import Callable
+
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from vip.config import ConfigError
+
+HYDRA_FLAGS_WITH_VALUE = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
+                          "--experimental-rerun", "--info", "-i"}
+MAX_COMBINATIONS = 2000
+
+
+def fail(prog: str, message: str) -> None:
+    print(f"{prog}: error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def _first_line(e: Exception, base=None) -> str:
+    """One line for a Hydra/OmegaConf composition error, with the options or keys that exist."""
+    lines = [l.strip() for l in str(e).strip().splitlines() if l.strip()]
+    msg = lines[0] if lines else type(e).__name__
+    cause = e.__cause__
+    if cause is not None and "not in struct" in str(cause):
+        full_key = getattr(cause, "full_key", None) or msg.split("'")[1]
+        parent = full_key.rpartition(".")[0]
+        known = OmegaConf.select(base, parent) if base is not None and parent else None
+        msg = f"{full_key} is not a known key"
+        if known is not None and OmegaConf.is_dict(known):
+            msg += f": expected one of {', '.join(str(k) for k in known.keys())}"
+    if "Available options" in str(e):
+        i = next(i for i, l in enumerate(lines) if l.startswith("Available options"))
+        options = [l for l in lines[i + 1:] if not l.startswith(("Config search path", "provider="))]
+        msg = f"{msg.rstrip('.')}; {lines[i].rstrip(':').lower()}: {', '.join(options)}"
+    return msg
+
+
+def split_args(argv: list[str]) -> tuple[list[str], bool, bool]:
+    """(overrides, multirun, informational) from a Hydra command line."""
+    overrides, multirun, info = [], False, False
+    skip = False
+    for a in argv:
+        if skip:
+            skip = False
+            continue
+        if a in ("-m", "--multirun"):
+            multirun = True
+        elif a in ("--help", "-h", "--hydra-help", "--version", "--cfg", "-c", "--resolve",
+                   "--shell-completion", "-sc", "--package", "-p") or a.startswith("--cfg"):
+            info = True
+        elif a in HYDRA_FLAGS_WITH_VALUE:
+            skip = True
+            info = info or a in ("--info", "-i")
+        elif a.startswith("-"):
+            continue
+        else:
+            overrides.append(a)
+    return overrides, multirun, info
+
+
+def expand(overrides: list[str]) -> list[list[str]]:
+    """All combinations of a multirun's sweep overrides (a,b,c / range(...) / choice(...))."""
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    axes = []
+    for o in parsed:
+        key = o.get_key_element()
+        if o.is_sweep_override():
+            values = list(o.sweep_string_iterator())
+        else:
+            values = [o.get_value_element_as_str()]
+        axes.append([f"{key}={v}" for v in values])
+    return [list(c) for c in itertools.product(*axes)] if axes else [[]]
+
+
+def preflight(conf_dir: str, config_name: str, argv: list[str],
+              validate: Callable[[object], object]) -> int:
+    """Compose + validate every job of the command line; returns the number of jobs."""
+    overrides, multirun, info = split_args(argv)
+    if info:
+        return 0
+    GlobalHydra.instance().clear()
+    base = None
+    try:
+        with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
+            base = compose(config_name=config_name)
+            combos = expand(overrides) if multirun else [overrides]
+            checked = 0
+            for combo in combos:
+                cfg = compose(config_name=config_name, overrides=combo, return_hydra_config=True)
+                sweep_params = OmegaConf.select(cfg, "hydra.sweeper.params") if multirun else None
+                extra = [[]]
+                if sweep_params:
+                    given = {c.split("=", 1)[0].lstrip("+~") for c in combo}
+                    pairs = [f"{k}={v}" for k, v in sweep_params.items() if k.lstrip("+~") not in given]
+                    extra = expand(pairs)
+                for more in extra:
+                    if checked >= MAX_COMBINATIONS:
+                        return checked
+                    job = cfg if not more else compose(config_name=config_name, overrides=combo + more,
+                                                       return_hydra_config=True)
+                    validate(job)
+                    checked += 1
+            return checked
+    except ConfigError:
+        raise
+    except (HydraException, OmegaConfBaseException, ValueError, KeyError) as e:
+        raise ConfigError(_first_line(e, base)) from None
+    finally:
+        GlobalHydra.instance().clear()

@@ -1,0 +1,179 @@
+"""Validated run configuration: the composed Hydra config → typed, checked objects.
+
+Every check happens before any simulation or tracking, and a failure is one line naming the
+field, the value given and what is allowed (`ConfigError`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from omegaconf import DictConfig, OmegaConf
+
+from vip.sim.engine import TrialParams
+from vip.sim.physics import PhysicsParams
+from vip.sim.trigger import GateParams
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; the message is one line naming the field."""
+
+
+def _check(cond: bool, key: str, value: Any, expected: str) -> None:
+    if not cond:
+        raise ConfigError(f"{key}={value!r} is invalid: expected {expected}")
+
+
+def _typed(cls, section: Mapping, prefix: str):
+    """Build dataclass `cls` from a mapping, rejecting unknown keys and wrong types."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in section:
+        if key not in fields:
+            raise ConfigError(f"{prefix}.{key} is not a known key: expected one of {', '.join(fields)}")
+    kwargs = {}
+    for name, f in fields.items():
+        if name not in section:
+            continue
+        value = section[name]
+        want = type(f.default) if f.default is not dataclasses.MISSING else None
+        if want in (int, float) and not (isinstance(value, (int, float)) and not isinstance(value, bool)):
+            raise ConfigError(f"{prefix}.{name}={value!r} is invalid: expected a number")
+        if want is int and isinstance(value, float):
+            _check(value.is_integer(), f"{prefix}.{name}", value, "a whole number")
+            value = int(value)
+        if want is float:
+            value = float(value)
+            _check(math.isfinite(value), f"{prefix}.{name}", value, "a finite number")
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def physics_params(section: Mapping) -> PhysicsParams:
+    p = _typed(PhysicsParams, section, "physics")
+    _check(p.k_gravity_rad_s2 >= 0, "physics.k_gravity_rad_s2", p.k_gravity_rad_s2, "a value ≥ 0 rad/s²")
+    _check(p.k_spring_s2 >= 0, "physics.k_spring_s2", p.k_spring_s2, "a value ≥ 0")
+    _check(p.k_damping_s >= 0, "physics.k_damping_s", p.k_damping_s, "a value ≥ 0")
+    _check(p.joystick_gain_rad_s2 > 0, "physics.joystick_gain_rad_s2", p.joystick_gain_rad_s2, "a value > 0 rad/s²")
+    _check(p.zero_input_drift_rad >= 0, "physics.zero_input_drift_rad", p.zero_input_drift_rad, "a value ≥ 0 rad")
+    _check(0 < p.crash_angle_deg < 180, "physics.crash_angle_deg", p.crash_angle_deg, "a value in (0, 180) degrees")
+    _check(0 <= p.reset_min_rad <= p.reset_max_rad < p.crash_angle_rad, "physics.reset_min_rad",
+           p.reset_min_rad, "0 ≤ reset_min_rad ≤ reset_max_rad < the crash angle")
+    _check(0 < p.dt_s <= 0.05, "physics.dt_s", p.dt_s, "a step in (0, 0.05] s")
+    return p
+
+
+def trial_params(section: Mapping) -> TrialParams:
+    t = _typed(TrialParams, section, "trial")
+    _check(t.n_trials >= 1, "trial.n_trials", t.n_trials, "at least 1")
+    _check(t.duration_s > 0, "trial.duration_s", t.duration_s, "a duration > 0 s")
+    _check(t.seed >= 0, "trial.seed", t.seed, "a seed ≥ 0")
+    _check(t.first_trial >= 0, "trial.first_trial", t.first_trial, "an index ≥ 0")
+    _check(0 <= t.acceptance_prob <= 1, "trial.acceptance_prob", t.acceptance_prob, "a probability in [0, 1]")
+    _check(t.reaction_delay_s >= 0, "trial.reaction_delay_s", t.reaction_delay_s, "a delay ≥ 0 s")
+    _check(0 <= t.reaction_delay_jitter_s <= t.reaction_delay_s, "trial.reaction_delay_jitter_s",
+           t.reaction_delay_jitter_s, "a jitter in [0, reaction_delay_s] s")
+    _check(t.execution_noise >= 0, "trial.execution_noise", t.execution_noise, "a half-width ≥ 0")
+    return t
+
+
+@dataclass(frozen=True)
+class CrashPredictorSpec:
+    gate: GateParams
+    evaluate: str
+    target: str | None
+    kwargs: dict
+
+
+def crash_predictor_spec(section: Mapping) -> CrashPredictorSpec:
+    s = dict(section)
+    target = s.pop("_target_", None)
+    s.pop("name", None)
+    gate = {k: s.pop(k) for k in ("safe_deg", "danger_deg", "threshold") if k in s}
+    g = _typed(GateParams, gate, "crash_predictor")
+    _check(0 <= g.threshold <= 1, "crash_predictor.threshold", g.threshold, "a probability in [0, 1]")
+    _check(0 <= g.safe_deg <= g.danger_deg, "crash_predictor.safe_deg", g.safe_deg,
+           "0 ≤ safe_deg ≤ danger_deg degrees")
+    evaluate = s.pop("evaluate", "gated")
+    _check(evaluate in ("gated", "always"), "crash_predictor.evaluate", evaluate, "'gated' or 'always'")
+    return CrashPredictorSpec(g, evaluate, target, s)
+
+
+def resolve_target(path: str, key: str):
+    """Import 'package.module.attr' for a `_target_`, with a one-line error."""
+    module, _, attr = path.rpartition(".")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError, ValueError) as e:
+        raise ConfigError(f"{key}._target_={path!r} is invalid: cannot import it ({e})") from None
+
+
+def build_policy(section: Mapping | None, role: str, extra: Mapping | None = None):
+    """Instantiate a pilot/assistant/crash-predictor from `_target_` + keyword arguments.
+
+    Returns None when the section has `_target_: null` (e.g. `assistant=none`)."""
+    if section is None:
+        return None
+    s = dict(section)
+    target = s.pop("_target_", None)
+    if target is None:
+        return None
+    s.update(extra or {})
+    factory = resolve_target(target, role)
+    try:
+        return factory(**s)
+    except TypeError as e:
+        raise ConfigError(f"{role}: {e}") from None
+    except ValueError as e:
+        msg = str(e)
+        raise ConfigError(msg if msg.startswith(role) else f"{role}.{msg}") from None
+
+
+def to_container(cfg: DictConfig | Mapping) -> dict:
+    """Resolved plain dict of a run config, without the `hydra` node."""
+    if isinstance(cfg, DictConfig):
+        return {k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
+                for k in cfg.keys() if k != "hydra"}
+    return {k: v for k, v in cfg.items() if k != "hydra"}
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """The validated parts of one cell's config (policies are built later, by role)."""
+
+    physics: PhysicsParams
+    trial: TrialParams
+    crash_predictor: CrashPredictorSpec
+    pilot: dict
+    assistant: dict
+    tracking: dict
+    force: bool = False
+
+
+def validate(cfg: DictConfig | Mapping) -> RunConfig:
+    """Check every section of a composed run config; raise ConfigError on the first problem."""
+    c = to_container(cfg)
+    c.pop("hydra", None)
+    for group in ("physics", "trial", "pilot", "assistant", "crash_predictor", "tracking"):
+        _check(isinstance(c.get(group), dict), group, c.get(group), f"a '{group}' config group")
+    for role in ("pilot", "assistant"):
+        _check(isinstance(c[role].get("name"), str), f"{role}.name", c[role].get("name"), "a name")
+    _check(c["pilot"].get("_target_") is not None, "pilot._target_", None, "a pilot (there is no 'none' pilot)")
+    for role in ("pilot", "assistant"):
+        t = c[role].get("_target_")
+        if t is not None:
+            resolve_target(t, role)
+    spec = crash_predictor_spec(c["crash_predictor"])
+    if spec.target is not None:
+        resolve_target(spec.target, "crash_predictor")
+    return RunConfig(
+        physics=physics_params(c["physics"]),
+        trial=trial_params(c["trial"]),
+        crash_predictor=spec,
+        pilot=c["pilot"],
+        assistant=c["assistant"],
+        tracking=c["tracking"],
+        force=bool(c.get("force", False)),
+    )

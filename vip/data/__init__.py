@@ -1,0 +1,1 @@
+"""Human-performance data: file contracts, loaders, the synthetic population and its labels."""

@@ -1,0 +1,77 @@
+"""Model registry: log trained models, find them by name and alias, load them for the engine.
+
+Configs name models as `models:/<name>@<alias>` (or a bare registered name: newest version).
+A run whose model is missing fails at once with the command that trains it.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import mlflow
+from mlflow.exceptions import MlflowException
+from mlflow.tracking import MlflowClient
+
+TORCH_REQUIREMENTS = ["torch==2.13.0"]
+
+
+class ModelNotRegistered(RuntimeError):
+    """The named model (or alias) is not in the registry of the current tracking store."""
+
+
+def parse(uri_or_name: str) -> tuple[str, str | None, str | None]:
+    """'models:/name@alias' | 'models:/name/3' | 'name' → (name, alias, version)."""
+    s = uri_or_name[len("models:/"):] if uri_or_name.startswith("models:/") else uri_or_name
+    if "@" in s:
+        name, alias = s.split("@", 1)
+        return name, alias, None
+    if "/" in s:
+        name, version = s.rsplit("/", 1)
+        return name, None, version
+    return s, None, None
+
+
+def resolve(uri_or_name: str, train_command: str | None = None):
+    """The ModelVersion a name/alias/version refers to; ModelNotRegistered (one line) if absent."""
+    name, alias, version = parse(uri_or_name)
+    client = MlflowClient()
+    try:
+        if alias:
+            return client.get_model_version_by_alias(name, alias)
+        if version:
+            return client.get_model_version(name, version)
+        versions = client.search_model_versions(f"name = '{name}'", order_by=["version_number DESC"],
+                                                max_results=1)
+        if versions:
+            return versions[0]
+    except MlflowException:
+        pass
+    hint = f"; train it with: {train_command}" if train_command else ""
+    raise ModelNotRegistered(
+        f"model '{uri_or_name}' is not registered in {mlflow.get_tracking_uri()}{hint}")
+
+
+def set_alias(name: str, alias: str, version: str | int) -> None:
+    MlflowClient().set_registered_model_alias(name, alias, str(version))
+
+
+def log_torch(module, registered_name: str, artifact_name: str = "model"):
+    """Log a torch module (pickled, so it loads back as the same class) and register it.
+
+    Must be called inside an active run. Returns the new ModelVersion."""
+    info = mlflow.pytorch.log_model(module, name=artifact_name, serialization_format="pickle",
+                                    pip_requirements=TORCH_REQUIREMENTS,
+                                    registered_model_name=registered_name)
+    return MlflowClient().get_model_version(registered_name, str(info.registered_model_version))
+
+
+@lru_cache(maxsize=64)
+def _load_torch_version(name: str, version: str, tracking_uri: str):
+    module = mlflow.pytorch.load_model(f"models:/{name}/{version}", map_location="cpu")
+    module.eval()
+    return module
+
+
+def load_torch(uri_or_name: str, train_command: str | None = None):
+    """Load a registered torch module in eval mode (cached per process and version)."""
+    mv = resolve(uri_or_name, train_command)
+    return _load_torch_version(mv.name, str(mv.version), mlflow.get_tracking_uri())

@@ -1,0 +1,131 @@
+"""MLflow helpers: the store, the sweep's parent run, run naming, flattened params, resume keys.
+
+MLflow 3.18 races when two processes create a fresh sqlite store at once, so the store and the
+experiment are created in the main process (`SweepTracking.on_multirun_start`, a Hydra callback)
+before any job starts; the callback also opens the sweep's parent run and hands its id to the
+jobs through the environment (`VIP_PARENT_RUN_ID`); each job logs a nested child run.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, Mapping
+
+import mlflow
+from hydra.experimental.callback import Callback
+from mlflow.tracking import MlflowClient
+from omegaconf import DictConfig, OmegaConf
+
+PARENT_ENV = "VIP_PARENT_RUN_ID"
+SWEEP_ENV = "VIP_SWEEP_ID"
+os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+
+
+def absolute_uri(uri: str) -> str:
+    """Make a relative sqlite:/// or file path absolute (relative to the current directory)."""
+    if uri.startswith("sqlite:///") and not uri.startswith("sqlite:////"):
+        path = Path(uri[len("sqlite:///"):])
+        return "sqlite:///" + str(path.resolve())
+    if "://" not in uri:
+        return str(Path(uri).resolve())
+    return uri
+
+
+def prepare_store(tracking: Mapping) -> str:
+    """Point MLflow at the configured store, creating the store and experiment if needed.
+
+    Returns the experiment id."""
+    uri = absolute_uri(str(tracking["uri"]))
+    if uri.startswith("sqlite:///"):
+        Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+    mlflow.set_tracking_uri(uri)
+    name = str(tracking.get("experiment", "vip"))
+    client = MlflowClient()
+    exp = client.get_experiment_by_name(name)
+    if exp is not None:
+        return exp.experiment_id
+    root = tracking.get("artifact_root")
+    location = None
+    if root:
+        root_path = Path(str(root))
+        location = str(root_path) if "://" in str(root) else (root_path.resolve() / name).as_uri()
+    try:
+        return client.create_experiment(name, artifact_location=location)
+    except mlflow.exceptions.MlflowException:
+        return client.get_experiment_by_name(name).experiment_id  # created meanwhile
+
+
+def flatten(d: Mapping, prefix: str = "") -> dict[str, str]:
+    """Nested config → {"a.b.c": "value"} for MLflow params (values as strings, ≤ 6000 chars)."""
+    out: dict[str, str] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = str(v)[:6000]
+    return out
+
+
+def resume_key(semantic: Mapping[str, Any]) -> str:
+    """Hash of the parts of a config that determine a cell's results."""
+    blob = json.dumps(semantic, sort_keys=True, default=str).encode()
+    return hashlib.sha1(blob).hexdigest()[:16]
+
+
+@lru_cache(maxsize=1)
+def git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def finished_run_with_key(experiment_id: str, key: str):
+    """The newest FINISHED run with this resume key, or None."""
+    runs = MlflowClient().search_runs(
+        [experiment_id],
+        filter_string=f"tags.`vip.resume_key` = '{key}' and attributes.status = 'FINISHED'",
+        max_results=1,
+        order_by=["attributes.start_time DESC"],
+    )
+    return runs[0] if runs else None
+
+
+class SweepTracking(Callback):
+    """Hydra callback: create store + experiment and a parent run before any job starts."""
+
+    def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
+        prepare_store(OmegaConf.to_container(config.tracking, resolve=True))
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        exp_id = prepare_store(OmegaConf.to_container(config.tracking, resolve=True))
+        sweep_dir = str(config.hydra.sweep.dir)
+        sweep_id = Path(sweep_dir).name
+        exp_name = OmegaConf.select(config, "experiment_name", default=None)
+        run = MlflowClient().create_run(exp_id, run_name=f"sweep {exp_name or ''} {sweep_id}".replace("  ", " "),
+                                        tags={"vip.kind": "sweep", "vip.sweep_id": sweep_id,
+                                              "vip.git_commit": git_commit(), "vip.sweep_dir": sweep_dir})
+        os.environ[PARENT_ENV] = run.info.run_id
+        os.environ[SWEEP_ENV] = sweep_id
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        run_id = os.environ.pop(PARENT_ENV, None)
+        os.environ.pop(SWEEP_ENV, None)
+        if run_id:
+            client = MlflowClient()
+            children = client.search_runs([client.get_run(run_id).info.experiment_id],
+                                          filter_string=f"tags.`mlflow.parentRunId` = '{run_id}'",
+                                          max_results=50000)
+            counts: dict[str, int] = {}
+            for r in children:
+                counts[r.info.status] = counts.get(r.info.status, 0) + 1
+            for status, n in counts.items():
+                client.set_tag(run_id, f"vip.children_{status.lower()}", str(n))
+            client.set_terminated(run_id, "FINISHED")

@@ -1,0 +1,82 @@
+"""Train one model and register it: `python -m vip.train model=<kind>/<name> [profile=...]`.
+
+Each model config names its `trainer` (a callable `trainer(cfg) -> dict`), which runs inside an
+active MLflow run opened here, logs its curves and metrics, logs the model and registers it.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from vip.cli import fail, preflight
+from vip.config import ConfigError, resolve_target, to_container
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+PROFILES = ("quick", "paper")
+
+
+def validate_train(cfg: DictConfig):
+    """Common checks; the trainer validates its own model section."""
+    c = to_container(cfg)
+    model = c.get("model")
+    if not isinstance(model, dict) or "trainer" not in model or "name" not in model:
+        raise ConfigError("model: expected a model config with 'name' and 'trainer' (e.g. model=rl/sac)")
+    if c.get("profile") not in PROFILES:
+        raise ConfigError(f"profile={c.get('profile')!r} is invalid: expected one of {', '.join(PROFILES)}")
+    trainer = resolve_target(model["trainer"], "model.trainer")
+    check = getattr(sys.modules[trainer.__module__], "validate", None)
+    if callable(check):
+        check(cfg)
+    return c
+
+
+def train(cfg: DictConfig) -> dict:
+    import mlflow
+
+    from vip import tracking
+
+    c = validate_train(cfg)
+    exp_id = tracking.prepare_store(c["tracking"])
+    parent = os.environ.get(tracking.PARENT_ENV)
+    trainer = resolve_target(c["model"]["trainer"], "model.trainer")
+    mlflow.end_run()
+    with mlflow.start_run(experiment_id=exp_id, run_name=f"train/{c['model']['name']}",
+                          parent_run_id=parent, nested=parent is not None,
+                          tags={"vip.kind": "train", "vip.model": c["model"]["name"],
+                                "vip.profile": c["profile"], "vip.git_commit": tracking.git_commit()}) as run:
+        mlflow.log_params(tracking.flatten(c))
+        try:
+            result = trainer(cfg) or {}
+        except Exception as e:
+            mlflow.set_tag("vip.error", f"{type(e).__name__}: {e}"[:5000])
+            mlflow.end_run("FAILED")
+            if parent is None:
+                raise
+            print(f"[vip] train/{c['model']['name']}: FAILED: {e}", file=sys.stderr)
+            return {"failed": str(e)}
+        print(f"[vip] train/{c['model']['name']}: done (run {run.info.run_id}) {result}")
+        return result
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")
+def _hydra_main(cfg: DictConfig):
+    return train(cfg)
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
+    try:
+        preflight(CONF_DIR, "train", argv, validate_train)
+    except ConfigError as e:
+        fail("vip.train", str(e))
+    sys.argv = [sys.argv[0], *argv]
+    _hydra_main()
+
+
+if __name__ == "__main__":
+    main()
