@@ -73,24 +73,25 @@ def _locate_non_numeric(path, column: str) -> tuple[int, str]:
 def _blocks(path, fmt: schema.FileFormat):
     types = {c: pa.float64() for c in fmt.numeric_columns}
     types.update({"peopleName": pa.string(), "peopleTrialKey": pa.string()})
-    reader = pacsv.open_csv(
-        path,
-        read_options=pacsv.ReadOptions(block_size=BLOCK_BYTES),
-        convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(fmt.columns),
-                                             strings_can_be_null=True),
-    )
-    while True:
-        try:
-            batch = reader.read_next_batch()
-        except StopIteration:
-            return
-        except pa.ArrowInvalid as err:
-            found = [(r, c, v) for c in fmt.numeric_columns for r, v in [_locate_non_numeric(path, c)] if r > 0]
-            if found:
-                row, col, value = min(found)
-                raise DataError(path, row, col, f"non-numeric value {value!r}") from None
-            raise DataError(path, None, None, f"unreadable CSV ({str(err).splitlines()[0]})") from None
-        yield batch
+    try:
+        reader = pacsv.open_csv(
+            path,
+            read_options=pacsv.ReadOptions(block_size=BLOCK_BYTES),
+            convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(fmt.columns),
+                                                 strings_can_be_null=True),
+        )
+        while True:
+            try:
+                batch = reader.read_next_batch()
+            except StopIteration:
+                return
+            yield batch
+    except pa.ArrowInvalid as err:
+        found = [(r, c, v) for c in fmt.numeric_columns for r, v in [_locate_non_numeric(path, c)] if r > 0]
+        if found:
+            row, col, value = min(found)
+            raise DataError(path, row, col, f"non-numeric value {value!r}") from None
+        raise DataError(path, None, None, f"unreadable CSV ({str(err).splitlines()[0]})") from None
 
 
 class _NameParser:
