@@ -30,6 +30,19 @@ def fail(prog: str, message: str) -> None:
     raise SystemExit(2)
 
 
+def exit_on_failed_jobs(prog: str) -> None:
+    """After a multirun: exit 1 with a summary line if any job's run ended FAILED."""
+    from vip.tracking import LAST_SWEEP
+
+    counts = LAST_SWEEP.get("counts", {})
+    failed = counts.get("FAILED", 0)
+    if failed:
+        total = sum(counts.values())
+        print(f"{prog}: {failed} of {total} jobs FAILED (parent run {LAST_SWEEP['parent_run_id']}); "
+              "their errors are in the runs' 'vip.error' tags", file=sys.stderr)
+        raise SystemExit(1)
+
+
 def _first_line(e: Exception, base=None) -> str:
     """One line for a Hydra/OmegaConf composition error, with the options or keys that exist."""
     lines = [l.strip() for l in str(e).strip().splitlines() if l.strip()]

@@ -15,7 +15,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from vip.cli import fail, preflight
+from vip.cli import exit_on_failed_jobs, fail, preflight
 from vip.config import ConfigError, RunConfig, build_policy, to_container, validate
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
@@ -159,6 +159,7 @@ def main(argv: list[str] | None = None) -> None:
         fail("vip.run", str(e))
     sys.argv = [sys.argv[0], *argv]
     _hydra_main()
+    exit_on_failed_jobs("vip.run")
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig, OmegaConf
 
 PARENT_ENV = "VIP_PARENT_RUN_ID"
+LAST_SWEEP: dict = {}  # filled by SweepTracking.on_multirun_end: parent run id and child status counts
 SWEEP_ENV = "VIP_SWEEP_ID"
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 
@@ -129,3 +130,5 @@ class SweepTracking(Callback):
             for status, n in counts.items():
                 client.set_tag(run_id, f"vip.children_{status.lower()}", str(n))
             client.set_terminated(run_id, "FINISHED")
+            LAST_SWEEP.clear()
+            LAST_SWEEP.update(parent_run_id=run_id, counts=counts)

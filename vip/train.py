@@ -12,7 +12,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from vip.cli import fail, preflight
+from vip.cli import exit_on_failed_jobs, fail, preflight
 from vip.config import ConfigError, resolve_target, to_container
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
@@ -76,6 +76,7 @@ def main(argv: list[str] | None = None) -> None:
         fail("vip.train", str(e))
     sys.argv = [sys.argv[0], *argv]
     _hydra_main()
+    exit_on_failed_jobs("vip.train")
 
 
 if __name__ == "__main__":

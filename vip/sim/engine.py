@@ -123,8 +123,9 @@ def simulate(
     gated = crash_gate is not None and crash_gate.evaluate == "gated"
     safe_rad, danger_rad = np.radians(gate.safe_deg), np.radians(gate.danger_deg)
 
-    def window(role: str, n: int, sel=slice(None)):
-        return buf[sel, pad + n - sched[role].offsets, :]
+    def window(role: str, n: int, sel=None):
+        idx = pad + n - sched[role].offsets
+        return buf[:, idx, :] if sel is None else buf[sel[:, None], idx[None, :], :]
 
     for n in range(N):
         if n % sched["pilot"].every == 0:

@@ -44,10 +44,11 @@ class GateParams:
 
 
 def triggered(theta_rad: np.ndarray, alarm: np.ndarray | None, gate: GateParams) -> np.ndarray:
-    abs_deg = np.abs(np.degrees(theta_rad))
+    a = np.abs(theta_rad)
+    beyond_safe = a > np.radians(gate.safe_deg)
     if alarm is None:
-        return abs_deg > gate.safe_deg
-    return (alarm & (abs_deg > gate.safe_deg)) | (abs_deg > gate.danger_deg)
+        return beyond_safe
+    return (alarm & beyond_safe) | (a > np.radians(gate.danger_deg))
 
 
 class SuggestionFollower:

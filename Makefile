@@ -1,0 +1,45 @@
+# vip — make targets. `make help` lists them. PROFILE=quick (default) or PROFILE=paper.
+SHELL := /bin/bash
+PYTHON ?= python3.11
+VENV ?= .venv
+PY := $(VENV)/bin/python
+PROFILE ?= quick
+STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-12)
+export MLFLOW_DISABLE_TELEMETRY := true
+
+.DEFAULT_GOAL := help
+.PHONY: help setup smoke reproduce test test-slow bench ui clean
+
+help: ## list the targets
+	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null || { echo "setup: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	# torch first and exactly: the CPU build; a looser spec pulls several GB of CUDA wheels
+	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q -e ".[dev]"
+	@rm -f $(VENV)/.installed-* && touch $@
+
+setup: $(STAMP) ## create .venv and install vip with its pinned dependencies
+
+smoke: setup ## the analytic baselines: PD pilot solo and with a PD assistant, 3 seeds, 2 workers
+	$(PY) -m vip.run -m experiment=smoke
+
+reproduce: setup smoke ## the main job end to end (PROFILE=quick|paper), each step skipping what is built
+
+test: setup ## the fast test suite
+	$(PY) -m pytest -q
+
+test-slow: setup ## the slow tests too (training at real budgets, full sweeps)
+	$(PY) -m pytest -q -m "slow or not slow"
+
+bench: setup ## engine benchmark: wall time vs network forward time
+	$(PY) benchmarks/engine.py
+
+ui: setup ## MLflow UI on http://127.0.0.1:5000 for this store
+	MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false $(VENV)/bin/mlflow ui --backend-store-uri sqlite:///outputs/mlflow.db --host 127.0.0.1 --port 5000 --workers 1
+
+clean: ## delete generated outputs (the MLflow store, data, models, reports)
+	rm -rf outputs/runs outputs/multirun outputs/train outputs/train-multirun outputs/mlflow.db outputs/mlartifacts outputs/data outputs/reports
