@@ -271,7 +271,7 @@ def to_table(frame: pd.DataFrame, fmt: str | schema.FileFormat) -> pa.Table:
     else:
         cols[fmt.theta_col] = theta
         cols[fmt.omega_col] = omega
-    cols["joystickX"] = fmt.joystick_sign * frame["d"].to_numpy(float)
+    cols["joystickX"] = fmt.joystick_sign * frame["d"].to_numpy(float) + 0.0
     cols["peopleName"] = names
     cols["peopleTrialKey"] = keys
     return pa.table({c: cols[c] for c in fmt.columns})
