@@ -129,9 +129,9 @@ def simulate(
 
     for n in range(N):
         if n % sched["pilot"].every == 0:
-            pilot_out = np.clip(pilot.act(window("pilot", n), rows), -1.0, 1.0)
+            pilot_out = physics.clip_unit(pilot.act(window("pilot", n), rows))
         if assistant is not None and n % sched["assistant"].every == 0:
-            assist_out = np.clip(assistant.act(window("assistant", n), rows), -1.0, 1.0)
+            assist_out = physics.clip_unit(assistant.act(window("assistant", n), rows))
         if crash_gate is not None and n % sched["crash_predictor"].every == 0:
             if gated:
                 a = np.abs(theta)
@@ -147,7 +147,7 @@ def simulate(
         if assistant is not None:
             assist_hist[:, n] = assist_out
             d, actor = follower.execute(n, trig, pilot_out, assist_hist, accept_u[:, n], noise[:, n], tau[:, n])
-            d = np.clip(d, -1.0, 1.0)
+            d = physics.clip_unit(d)
         else:
             d, actor = pilot_out, np.full(B, ACTOR_PILOT, dtype=np.int8)
         destab = physics.is_destabilizing(theta, omega, d)

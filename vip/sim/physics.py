@@ -45,7 +45,17 @@ class PhysicsParams:
 
 def accel(p: PhysicsParams, theta: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """Passive angular acceleration (rad/s²)."""
-    return p.k_gravity_rad_s2 * np.sin(theta) - p.k_spring_s2 * theta - p.k_damping_s * omega
+    a = p.k_gravity_rad_s2 * np.sin(theta)
+    if p.k_spring_s2:
+        a -= p.k_spring_s2 * theta
+    if p.k_damping_s:
+        a -= p.k_damping_s * omega
+    return a
+
+
+def clip_unit(x: np.ndarray) -> np.ndarray:
+    """Clip to [−1, 1] (two ufuncs: several times cheaper than np.clip on small arrays)."""
+    return np.minimum(np.maximum(x, -1.0), 1.0)
 
 
 def apply_joystick(p: PhysicsParams, theta: np.ndarray, omega: np.ndarray, d: np.ndarray):
