@@ -1,0 +1,43 @@
+# DDPG assistant (stable-baselines3) on vip/Balance-v0.  python -m vip.train model=rl/ddpg [profile=paper]
+# Hyper-parameters: REF's effective values (SB3 2.0 defaults read from its zips; spec §5.3).
+name: ddpg
+trainer: vip.training.rl.train
+algo: ddpg
+registered_name: vip-rl-ddpg
+env:
+  id: vip/Balance-v0
+  n_envs: 1
+  kwargs:
+    control_dt_s: 0.02
+    max_episode_steps: 1500
+    reset_theta_deg: 60.0
+    reset_omega_deg_s: 300.0
+    safe_theta_deg: 30.0
+    omega_cost: 0.1
+    deflection_cost: 0.01
+    omega_limit_rad_s: 20.0
+action_noise_sigma: 0.1
+hyperparams:                   # passed to stable_baselines3.DDPG(...)
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 1000000
+  learning_starts: 100
+  batch_size: 100
+  tau: 0.005
+  gamma: 0.99
+  train_freq: [1, episode]     # train after every episode ...
+  gradient_steps: -1           # ... with as many gradient steps as env steps it had
+  policy_kwargs:
+    net_arch: [400, 300]
+budget:
+  quick:
+    timesteps: 3000
+  paper:
+    timesteps: 10000           # REF: 10 000 requested (11 111 done: it trains whole episodes)
+evaluate:
+  n_trials: 10
+  duration_s: 30.0
+  seed: 0
+curves:
+  rolling_episodes: 10
+  flush_every_episodes: 10

@@ -1,0 +1,58 @@
+# SAC-AIRL assistant: imitation's AIRL with a SAC generator, learned from the Good experts'
+# balancing rows.   python -m vip.train model=rl/sac_airl [profile=paper]   (needs data.mars.*)
+name: sac_airl
+trainer: vip.training.rl.train
+algo: sac_airl
+registered_name: vip-rl-sac_airl
+env:
+  id: vip/Balance-v0
+  n_envs: 8                    # vectorised generator envs (REF: 8)
+  kwargs:                      # vip.envs.BalanceEnv; the physics preset is the run's `physics` group
+    control_dt_s: 0.02         # 50 Hz: one action held over 4 physics steps of 5 ms
+    max_episode_steps: 1500    # truncation: 30 s
+    reset_theta_deg: 60.0      # start θ ~ U(±60°)
+    reset_omega_deg_s: 300.0   # start ω ~ U(±300 °/s)
+    safe_theta_deg: 30.0       # Eq. 1: no cost inside ±30°
+    omega_cost: 0.1            # Eq. 1: −(θ² + 0.1 ω² + 0.01 d²)
+    deflection_cost: 0.01
+    omega_limit_rad_s: 20.0    # observation bound only (unreachable inside ±60°)
+action_noise_sigma: 0.1        # the generator's NormalActionNoise(0, σ)
+hyperparams:                   # the generator: stable_baselines3.SAC(...)
+  policy: MlpPolicy
+  learning_rate: 3.0e-4
+  buffer_size: 1000000
+  learning_starts: 100
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  target_entropy: auto         # −dim(action) = −1
+  use_sde: false
+  policy_kwargs:
+    net_arch: [256, 256]
+experts:                       # Good people's balancing rows of the MARS-format file (data.mars.*)
+  proficiency: Good
+  phase: 3
+airl:                          # imitation.algorithms.adversarial.airl.AIRL(...)
+  demo_batch_size: 64
+  gen_replay_buffer_capacity: 2048
+  n_disc_updates_per_round: 4
+  gen_train_timesteps: 256     # env steps per round (all envs); imitation's default is one vector step
+  allow_variable_horizon: true # episodes end at crashes
+  disc_opt_kwargs: null        # Adam defaults
+  reward_net:                  # imitation.rewards.reward_nets.BasicShapedRewardNet(...)
+    normalize_input_layer: RunningNorm
+budget:
+  quick:
+    timesteps: 4096
+  paper:
+    timesteps: 150000          # REF: 300 000 (~2× the time; halved to fit the 45-min paper profile)
+evaluate:                      # after training: the policy flies solo in the engine
+  n_trials: 10
+  duration_s: 30.0
+  seed: 0
+curves:
+  rolling_episodes: 10         # window of train/crash_rate
+  flush_every_episodes: 10     # MLflow writes are batched

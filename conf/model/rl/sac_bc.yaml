@@ -1,0 +1,60 @@
+# SAC-BC assistant: behaviour cloning of a fresh SAC actor on the Good experts' balancing rows
+# (obs [cos θ, sin θ, ω] → d in the VIP sign), saved as a normal SB3 SAC model; no RL afterwards (REF).
+#   python -m vip.train model=rl/sac_bc [profile=paper]   (needs data.mars.path / proficiency_path)
+name: sac_bc
+trainer: vip.training.rl.train
+algo: sac_bc
+registered_name: vip-rl-sac_bc
+env:
+  id: vip/Balance-v0
+  n_envs: 1
+  kwargs:                      # vip.envs.BalanceEnv; the physics preset is the run's `physics` group
+    control_dt_s: 0.02         # 50 Hz: one action held over 4 physics steps of 5 ms
+    max_episode_steps: 1500    # truncation: 30 s
+    reset_theta_deg: 60.0      # start θ ~ U(±60°)
+    reset_omega_deg_s: 300.0   # start ω ~ U(±300 °/s)
+    safe_theta_deg: 30.0       # Eq. 1: no cost inside ±30°
+    omega_cost: 0.1            # Eq. 1: −(θ² + 0.1 ω² + 0.01 d²)
+    deflection_cost: 0.01
+    omega_limit_rad_s: 20.0    # observation bound only (unreachable inside ±60°)
+action_noise_sigma: 0.1        # only stored with the student (it is never trained by RL here)
+hyperparams:                   # the student, as in model=rl/sac; stable_baselines3.SAC(...)
+  policy: MlpPolicy
+  learning_rate: 3.0e-4
+  buffer_size: 1000000
+  learning_starts: 100
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  target_entropy: auto         # −dim(action) = −1
+  use_sde: false
+  policy_kwargs:
+    net_arch: [256, 256]
+experts:                       # Good people's balancing rows of the MARS-format file (data.mars.*)
+  proficiency: Good
+  phase: 3
+bc:                            # REF: MSE, Adadelta lr 1.0, StepLR γ 0.7 per epoch, batch 64, 80/20 split
+  optimizer: Adadelta
+  learning_rate: 1.0
+  lr_gamma_per_epoch: 0.7
+  batch_size: 64
+  test_batch_size: 1000
+  test_fraction: 0.2
+  stochastic: false            # true: regress SAC's reparameterised sample (REF) instead of its mean
+budget:
+  quick:
+    epochs: 2
+    max_transitions: 60000     # a random subset of the expert rows
+  paper:
+    epochs: 10                 # REF: 100 epochs (StepLR 0.7 has shrunk the step 35 000× by epoch 30)
+    max_transitions: null      # all of them
+evaluate:                      # after training: the policy flies solo in the engine
+  n_trials: 10
+  duration_s: 30.0
+  seed: 0
+curves:
+  rolling_episodes: 10         # window of train/crash_rate
+  flush_every_episodes: 10     # MLflow writes are batched

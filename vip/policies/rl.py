@@ -1,0 +1,161 @@
+"""RL assistants in the engine: any stable-baselines3 model with the `vip/Balance-v0` contract.
+
+Contract (REF's RL models, `vip.envs`): observation [cos θ, sin θ, ω] (rad, rad/s; float32) from
+the current state, action in [−1, 1] in the VIP sign, at 50 Hz. The assistant acts with the
+model's deterministic action (REF sampled SAC's stochastic policy; DESIGN: deterministic unless
+asked). The engine calls `act` once per 50-Hz update for the whole batch of trials (1500 times per
+30-s cell), so the SB3 policy network is called directly on the batch under `torch.no_grad`
+instead of going through `model.predict` (no per-call space checks or numpy round trips).
+
+Builders for `conf/assistant/*.yaml` (`_target_` + the other keys as keyword arguments):
+    registered(model="models:/vip-rl-sac", ...)   a model registered by `python -m vip.train`
+    external(path="/path/model.zip", algo="sac")  any SB3 zip with this contract (e.g. REF's)
+A registered model that is missing fails at once with `vip.registry.ModelNotRegistered`, whose
+message names the command that trains it.
+
+`SB3PolicyModel` is the small `mlflow.pyfunc.PythonModel` the trainer registers the zip behind:
+its `predict` maps observations (N, 3) to deterministic actions (N,), for use outside the engine.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import mlflow
+import mlflow.pyfunc
+import numpy as np
+
+from vip.policies.base import OMEGA, THETA, StatelessPolicy
+
+ZIP_ARTIFACT = "sb3_zip"
+SB3_CLASSES = {"sac": "SAC", "ddpg": "DDPG", "td3": "TD3", "ppo": "PPO", "a2c": "A2C"}
+# SB3 zips of REF's era pickle schedules as closures that may not unpickle here; they are not
+# needed to act, so they are replaced on load.
+_LOAD_OVERRIDES = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0}
+
+
+def sb3_class(algo: str):
+    """The stable-baselines3 algorithm class for 'sac' | 'ddpg' | 'td3' | 'ppo' | 'a2c'."""
+    import stable_baselines3
+
+    key = str(algo).lower()
+    if key not in SB3_CLASSES:
+        raise ValueError(f"algo={algo!r} is invalid: expected one of {', '.join(SB3_CLASSES)}")
+    return getattr(stable_baselines3, SB3_CLASSES[key])
+
+
+def load_sb3(path: str | Path, algo: str):
+    """Load an SB3 zip on the CPU (without an env; nothing needed only for training)."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"path={str(path)!r} is invalid: no such SB3 zip")
+    return sb3_class(algo).load(str(path), device="cpu", custom_objects=_LOAD_OVERRIDES)
+
+
+class SB3Actor:
+    """Deterministic actions of an SB3 policy for a batch of observations, in one forward call.
+
+    SAC and TD3/DDPG actors are evaluated layer by layer (features → mean → tanh), which is what
+    their `_predict(deterministic=True)` computes, bit for bit, without building a distribution
+    object per call (~0.1 ms instead of ~0.4 ms for a batch of 10); other policies use `_predict`."""
+
+    def __init__(self, policy):
+        import torch
+        from stable_baselines3.sac.policies import Actor as SACActor
+        from stable_baselines3.td3.policies import Actor as TD3Actor
+
+        self._torch = torch
+        self.policy = policy.to("cpu")
+        self.policy.set_training_mode(False)
+        actor = getattr(policy, "actor", None)
+        if isinstance(actor, SACActor) and not actor.use_sde:
+            self._forward = lambda x: torch.tanh(actor.mu(actor.latent_pi(actor.extract_features(
+                x, actor.features_extractor))))
+        elif isinstance(actor, TD3Actor):
+            self._forward = lambda x: actor.mu(actor.extract_features(x, actor.features_extractor))
+        else:
+            self._forward = lambda x: policy._predict(x, deterministic=True)
+        space = policy.action_space
+        self.low = np.asarray(space.low).reshape(-1)
+        self.high = np.asarray(space.high).reshape(-1)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        """obs (B, 3) float32 → first action component (B,) float64, in the action space's units."""
+        with self._torch.no_grad():
+            a = self._forward(self._torch.as_tensor(obs, dtype=self._torch.float32))
+        a = a.numpy().reshape(len(obs), -1)
+        if getattr(self.policy, "squash_output", False):  # tanh output in [−1, 1] → action bounds,
+            a = self.policy.unscale_action(a)              # in float32 exactly as `predict` does
+        return np.clip(a, self.low, self.high)[:, 0].astype(np.float64)
+
+
+def observation(theta_rad: np.ndarray, omega_rad_s: np.ndarray) -> np.ndarray:
+    """[cos θ, sin θ, ω] as float32, shape (B, 3): the RL models' input."""
+    return np.stack([np.cos(theta_rad), np.sin(theta_rad), omega_rad_s], axis=1).astype(np.float32)
+
+
+class RLAssistant(StatelessPolicy):
+    """An SB3 model as a Policy: window of one 50-Hz sample (the current state) → deflection."""
+
+    def __init__(self, actor: SB3Actor, name: str = "rl", sample_rate_hz: float = 50.0):
+        self.actor = actor
+        self.name = name
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.window_s = 0.0
+        self.future_s = 0.0
+
+    def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        now = window[:, -1, :]
+        return self.actor(observation(now[:, THETA], now[:, OMEGA]))
+
+
+class SB3PolicyModel(mlflow.pyfunc.PythonModel):
+    """pyfunc wrapper of an SB3 zip (artifact `sb3_zip`): predict(obs (N, 3)) → actions (N,)."""
+
+    def __init__(self, algo: str):
+        self.algo = algo
+
+    def load_context(self, context):
+        self._actor = SB3Actor(load_sb3(context.artifacts[ZIP_ARTIFACT], self.algo).policy)
+
+    def predict(self, context, model_input, params=None):
+        obs = np.asarray(model_input, dtype=np.float32).reshape(-1, 3)
+        return self._actor(obs)
+
+
+def train_command(registered_name: str) -> str:
+    """`vip-rl-sac_bc` → `python -m vip.train model=rl/sac_bc`."""
+    kind = registered_name[len("vip-rl-"):] if registered_name.startswith("vip-rl-") else registered_name
+    return f"python -m vip.train model=rl/{kind}"
+
+
+@lru_cache(maxsize=32)
+def _registered_actor(name: str, version: str, tracking_uri: str) -> SB3Actor:
+    from mlflow.models import Model
+
+    local = Path(mlflow.artifacts.download_artifacts(artifact_uri=f"models:/{name}/{version}"))
+    meta = Model.load(str(local / "MLmodel"))
+    zip_rel = meta.flavors["python_function"]["artifacts"][ZIP_ARTIFACT]["path"]
+    return SB3Actor(load_sb3(local / zip_rel, meta.metadata["algo"]).policy)
+
+
+def load_registered_actor(model: str, train_command_: str | None = None) -> SB3Actor:
+    """The actor of a registered RL model (`models:/name@alias`, `models:/name/3` or a name)."""
+    from vip.registry import parse, resolve
+
+    name = parse(model)[0]
+    mv = resolve(model, train_command_ or train_command(name))
+    return _registered_actor(mv.name, str(mv.version), mlflow.get_tracking_uri())
+
+
+def registered(model: str, name: str = "rl", sample_rate_hz: float = 50.0,
+               train_command: str | None = None) -> RLAssistant:
+    """Builder: a model registered by `python -m vip.train model=rl/<kind>`."""
+    return RLAssistant(load_registered_actor(model, train_command), name=name, sample_rate_hz=sample_rate_hz)
+
+
+def external(path: str, algo: str = "sac", name: str = "external", sample_rate_hz: float = 50.0) -> RLAssistant:
+    """Builder: any SB3 zip with the [cos θ, sin θ, ω] → d contract (`assistant.path`, `assistant.algo`)."""
+    if not path:
+        raise ValueError("path is required: assistant=external assistant.path=/path/model.zip assistant.algo=sac")
+    return RLAssistant(SB3Actor(load_sb3(path, algo).policy), name=name, sample_rate_hz=sample_rate_hz)
