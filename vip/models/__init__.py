@@ -1,0 +1,1 @@
+"""Torch modules of the study (digital-twin / assistant networks and the crash predictor)."""
