@@ -21,6 +21,10 @@ The model, per pilot update (rate `sample_rate_hz`, step dt = 1/rate), for each 
    predicted state leaves the dead zone |u| > dead_zone and at least `refractory_s` passed since
    the last pulse onset: a pulse of amplitude u·(1 + amp_noise·N(0,1)) is held for
    pulse_s·LogNormal(0, pulse_sd_log) seconds, plus motor noise N(0, motor_noise) per update.
+   Direction confusion: slow motion is near the motion-perception threshold, so with
+   probability confusion·exp(−|ω_s(t−τ)|/confusion_speed_deg_s) a pulse goes the wrong way
+   (the source of most destabilizing deflections near upright; it fades at large |θ|, where
+   the motion is fast, so P(destabilizing) falls with |θ| as in the paper's Fig. 3).
    Between pulses the hand rests with a small tremor N(0, tremor). Saturation ±saturation.
 
 Per-person parameters are drawn around the group means of `GROUPS` (each parameter: a
@@ -41,13 +45,14 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
+from scipy.special import ndtr
 
 from vip.policies.base import OMEGA, THETA, window_samples
 
 GROUP_NAMES = ("good", "medium", "bad")
 LEVEL_OF_GROUP = {"good": "Good", "medium": "Medium", "bad": "Bad"}
 NOISE_BLOCK = 256
-N_NOISE = 6  # sensor, drift, amplitude, pulse length, motor, tremor
+N_NOISE = 7  # sensor, drift, amplitude, pulse length, motor, tremor, direction confusion
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,8 @@ class PersonParams:
     motor_noise: float = 0.02
     tremor: float = 0.005
     saturation: float = 1.0
+    confusion: float = 0.05
+    confusion_speed_deg_s: float = 30.0
 
 
 # Group means (the generator's "true" proficiency classes). Tuned in the pyvip physics.
@@ -99,6 +106,7 @@ def draw_person(group: str, index: int, seed: int = 0, spread: float = SPREAD,
         z = rng.standard_normal()  # always drawn, so adding a fixed field does not reshuffle others
         values[f.name] = mean if f.name in FIXED or mean == 0 else float(mean * np.exp(spread * z))
     values["predict_frac"] = min(values["predict_frac"], 1.2)
+    values["confusion"] = min(values["confusion"], 0.9)
     return PersonParams(**values)
 
 
@@ -211,7 +219,10 @@ class SyntheticHuman:
         since = self.since_onset[rows]
         active = left > 0
         start = ~active & (since >= self.n_refr[rows]) & (np.abs(u) > p["dead_zone"])
-        amp = np.where(start, u * (1.0 + p["amp_noise"] * z[:, 2]), self.pulse_amp[rows])
+        # direction confusion: slow motion is ambiguous, so a pulse is sometimes sent the wrong way
+        p_flip = p["confusion"] * np.exp(-np.abs(np.degrees(w_del)) / p["confusion_speed_deg_s"])
+        flip = np.where(ndtr(z[:, 6]) < p_flip, -1.0, 1.0)
+        amp = np.where(start, flip * u * (1.0 + p["amp_noise"] * z[:, 2]), self.pulse_amp[rows])
         amp = np.clip(amp, -p["saturation"], p["saturation"])
         n_pulse = np.maximum(1, np.round(p["pulse_s"] * np.exp(p["pulse_sd_log"] * z[:, 3])
                                          * self.sample_rate_hz)).astype(int)

@@ -1,0 +1,47 @@
+"""Proficiency features and BGMM labels on a small generated population."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from vip.data import loaders, proficiency
+from tests.test_data_generate import quick_cfg
+from vip.data import generate
+
+
+@pytest.fixture(scope="module")
+def quick_frame(tmp_path_factory):
+    out = tmp_path_factory.mktemp("prof")
+    generate.generate(quick_cfg(out))
+    frame = loaders.load(out / "mars" / "data_all.csv", proficiency_path=out / "mars" / "overall_proficiency.csv")
+    return frame, loaders.load_proficiency(out / "mars" / "overall_proficiency.csv")
+
+
+def test_features_are_finite_and_per_subject(quick_frame):
+    frame, truth = quick_frame
+    feats = proficiency.person_features(frame, rate_hz=50.0)
+    assert list(feats.columns) == list(proficiency.FEATURES)
+    assert set(feats.index) == set(truth.index)
+    assert np.isfinite(feats.to_numpy()).all()
+    assert (feats["d_long"] >= 0).all() and (feats["d_short"] > 0).all()
+
+
+def test_diffusion_of_a_random_walk():
+    """<Δx²> = 2·D·Δt for a random walk with step variance 2·D·dt."""
+    rng = np.random.default_rng(0)
+    rate, D = 50.0, 3.0
+    x = np.cumsum(rng.normal(0.0, np.sqrt(2 * D / rate), 200_000))
+    seg = np.zeros(x.size, int)
+    assert proficiency.diffusion(x, seg, rate, proficiency.SHORT_S) == pytest.approx(D, rel=0.05)
+    assert proficiency.diffusion(x, seg, rate, proficiency.LONG_S) == pytest.approx(D, rel=0.15)
+
+
+def test_labels_and_ari(quick_frame):
+    frame, truth = quick_frame
+    feats = proficiency.person_features(frame, rate_hz=50.0)
+    pred = proficiency.label(feats)
+    assert set(pred) <= {"Good", "Medium", "Bad"}
+    assert proficiency.agreement(truth.reindex(pred.index), truth) == 1.0
+    shuffled = pd.Series(np.roll(truth.reindex(pred.index).to_numpy(), 1), index=pred.index)
+    assert proficiency.agreement(shuffled, truth) < 1.0
