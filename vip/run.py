@@ -27,6 +27,13 @@ def semantic_config(cfg: DictConfig) -> dict:
     return {k: c[k] for k in ("physics", "trial", "pilot", "assistant", "crash_predictor")}
 
 
+def baseline_key(semantic: dict) -> str:
+    """Cells sharing physics, trial parameters and pilot pair trial by trial with one solo baseline."""
+    from vip import tracking
+
+    return tracking.resume_key({k: semantic[k] for k in ("physics", "trial", "pilot")})
+
+
 def build_cell(rc: RunConfig):
     """Instantiate the cell's policies (pilot, assistant or None, crash gate or None)."""
     from vip.sim.engine import CrashGate
@@ -76,7 +83,8 @@ def run_cell(cfg: DictConfig):
 
     rc = validate(cfg)
     exp_id = tracking.prepare_store(rc.tracking)
-    key = tracking.resume_key(semantic_config(cfg))
+    semantic = semantic_config(cfg)
+    key = tracking.resume_key(semantic)
     parent = tracking.os.environ.get(tracking.PARENT_ENV)
     run_name = f"{rc.pilot['name']}/{rc.assistant['name']}"
     if not rc.force:
@@ -88,6 +96,7 @@ def run_cell(cfg: DictConfig):
     tags = {
         "vip.kind": "cell",
         "vip.resume_key": key,
+        "vip.baseline_key": baseline_key(semantic),
         "vip.pilot": rc.pilot["name"],
         "vip.assistant": rc.assistant["name"],
         "vip.crash_predictor": str(cfg.crash_predictor.name),
@@ -106,6 +115,9 @@ def run_cell(cfg: DictConfig):
         log, frame, per_trial, agg, timings = simulate_cell(rc)
         _log_cell(client, run.info.run_id, cfg, log, frame, per_trial, agg, timings, rc.tracking)
         mlflow.end_run("FINISHED")
+        from vip.baseline import fill_differences
+
+        fill_differences(exp_id, tags["vip.baseline_key"])
         print(f"[vip] {run_name} seed={rc.trial.seed}: crashes={agg['crashes']:.0f} "
               f"mean|θ|={agg['mean_abs_theta_deg']:.1f}° ({timings['time_simulate_s']:.2f} s)")
         return agg

@@ -129,6 +129,11 @@ class SweepTracking(Callback):
                 counts[r.info.status] = counts.get(r.info.status, 0) + 1
             for status, n in counts.items():
                 client.set_tag(run_id, f"vip.children_{status.lower()}", str(n))
+            from vip.baseline import fill_differences
+
+            exp_id = client.get_run(run_id).info.experiment_id
+            for key in sorted({r.data.tags.get("vip.baseline_key") for r in children} - {None}):
+                fill_differences(exp_id, key)
             client.set_terminated(run_id, "FINISHED")
             LAST_SWEEP.clear()
             LAST_SWEEP.update(parent_run_id=run_id, counts=counts)

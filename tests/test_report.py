@@ -1,0 +1,98 @@
+"""The report reads only the store, and its numbers match a recomputation from the trial logs."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import mlflow
+import numpy as np
+import pandas as pd
+import pytest
+
+from vip import metrics
+
+ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"}
+
+
+def run(tmp_path, module, *args, **kw):
+    return subprocess.run([sys.executable, "-m", module, *args], cwd=tmp_path, env=ENV, capture_output=True,
+                          text=True, timeout=300, **kw)
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("report")
+    r = run(tmp, "vip.run", "-m", "experiment=smoke", "trial.duration_s=4")
+    assert r.returncode == 0, r.stderr[-2000:]
+    r = run(tmp, "vip.report")
+    assert r.returncode == 0, r.stderr[-2000:]
+    mlflow.set_tracking_uri(f"sqlite:///{tmp}/outputs/mlflow.db")
+    return tmp
+
+
+def recomputed(tmp):
+    client = mlflow.MlflowClient()
+    runs = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
+    out = {}
+    for _, r in runs.iterrows():
+        path = client.download_artifacts(r["run_id"], "trials.parquet", str(tmp / r["run_id"]))
+        out[(r["tags.vip.assistant"], int(r["tags.vip.seed"]))] = metrics.per_trial(pd.read_parquet(path))
+    return out
+
+
+def test_tables_match_the_trial_logs(store):
+    logs = recomputed(store)
+    solo = pd.concat([v for (a, _), v in sorted(logs.items()) if a == "none"])
+    helped = pd.concat([v for (a, _), v in sorted(logs.items()) if a == "pd"])
+    t1 = pd.read_csv(store / "outputs/reports/table1_solo_pilots.csv", index_col="pilot")
+    assert t1.loc["pd", "Crashes"] == solo["crashes"].sum()
+    assert t1.loc["pd", "μ|θ| (°)"] == pytest.approx(solo["mean_abs_theta_deg"].mean())
+    assert t1.loc["pd", "RMS ω (°/s)"] == pytest.approx(solo["rms_omega_deg_s"].mean())
+    t3 = pd.read_csv(store / "outputs/reports/table3_long.csv").set_index(["assistant", "metric"])
+    assert t3.loc[("pd", "crashes"), "diff"] == helped["crashes"].sum() - solo["crashes"].sum()
+    assert t3.loc[("pd", "pct_destab"), "diff"] == pytest.approx(helped["pct_destab"].mean() - solo["pct_destab"].mean())
+    assert t3.loc[("pd", "crashes"), "n"] == 9
+
+
+def test_cell_runs_carry_their_differences(store):
+    runs = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.assistant` = 'pd'")
+    assert len(runs) == 3 and runs["metrics.diff_crashes"].notna().all()
+    logs = recomputed(store)
+    for _, r in runs.iterrows():
+        seed = int(r["tags.vip.seed"])
+        expect = logs[("pd", seed)]["crashes"].sum() - logs[("none", seed)]["crashes"].sum()
+        assert r["metrics.diff_crashes"] == expect
+
+
+def test_report_writes_every_table_and_figure(store):
+    out = store / "outputs/reports"
+    for name in ("table1_solo_pilots", "table3_assisted_minus_solo", "ranking"):
+        for ext in (".md", ".csv", ".tex"):
+            assert (out / f"{name}{ext}").stat().st_size > 0
+    for fig in ("table3_heatmap.png", "phase_pd_solo.png", "phase_pd_pd.png", "deflection_probabilities.png"):
+        assert (out / fig).stat().st_size > 1000
+    reports = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'report'")
+    assert len(reports) == 1
+
+
+def test_kill_and_rerun_leaves_one_finished_run_per_cell(tmp_path):
+    args = [sys.executable, "-m", "vip.run", "-m", "pilot=pd", "assistant=none,pd", "trial.seed=0,1,2",
+            "trial.duration_s=4", "hydra.launcher.n_jobs=1"]
+    p = subprocess.Popen(args, cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline:  # wait until at least one cell finished, then kill -9 everything
+        line = p.stdout.readline()
+        if "[vip]" in line:
+            break
+    os.killpg(p.pid, signal.SIGKILL)
+    p.wait()
+    r = subprocess.run(args, cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/outputs/mlflow.db")
+    runs = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
+    finished = runs[runs["status"] == "FINISHED"]
+    assert finished["tags.vip.resume_key"].nunique() == 6
+    assert len(finished) == 6
+    assert r.stdout.count("skipped") >= 1

@@ -1,0 +1,64 @@
+"""Assisted-minus-solo differences, logged onto each assisted cell run (the paper's Table 3).
+
+Every cell run carries `vip.baseline_key` = hash(physics, trial, pilot): the cells that share it
+fly the same pilot on the same paired trials, and the one with `assistant=none` is their solo
+baseline. Whichever of a baseline and its assisted cells finishes last fills in the differences,
+and the sweep's end fills any gap, so MLflow's compare view shows Table-3 numbers directly:
+`diff_<metric>` (assisted − solo of the cell aggregates: crashes summed over trials, the rest
+averaged) and `diff_p_<metric>` (paired two-tailed t-test over trials).
+"""
+from __future__ import annotations
+
+import tempfile
+import time
+
+import pandas as pd
+from mlflow.entities import Metric
+from mlflow.tracking import MlflowClient
+
+from vip import metrics
+
+PER_TRIAL_ARTIFACT = "per_trial_metrics.csv"
+
+
+def read_per_trial(client: MlflowClient, run_id: str) -> pd.DataFrame:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = client.download_artifacts(run_id, PER_TRIAL_ARTIFACT, tmp)
+        return pd.read_csv(path, index_col="trial")
+
+
+def difference_metrics(assisted: pd.DataFrame, solo: pd.DataFrame) -> dict[str, float]:
+    """diff_<m> and diff_p_<m> for every metric column shared by the two per-trial frames."""
+    agg_a, agg_s = metrics.aggregate(assisted), metrics.aggregate(solo)
+    stats = metrics.paired_differences(assisted, solo, n_resamples=100)
+    out = {}
+    for m in stats.index:
+        out[f"diff_{m}"] = float(agg_a[m] - agg_s[m])
+        out[f"diff_p_{m}"] = float(stats.loc[m, "t_p"])
+    return out
+
+
+def fill_differences(experiment_id: str, baseline_key: str) -> int:
+    """Log differences onto every FINISHED assisted run of this baseline that lacks them.
+
+    Returns the number of runs updated (0 when the solo baseline is not FINISHED yet)."""
+    client = MlflowClient()
+    runs = client.search_runs(
+        [experiment_id],
+        filter_string=f"tags.`vip.baseline_key` = '{baseline_key}' and attributes.status = 'FINISHED'",
+        order_by=["attributes.start_time DESC"], max_results=10000)
+    solo = next((r for r in runs if r.data.tags.get("vip.assistant") == "none"), None)
+    if solo is None:
+        return 0
+    solo_id = solo.info.run_id
+    todo = [r for r in runs if r.data.tags.get("vip.assistant") != "none"
+            and r.data.tags.get("vip.diffs_solo_run") != solo_id]
+    if not todo:
+        return 0
+    solo_trials = read_per_trial(client, solo_id)
+    now = int(time.time() * 1000)
+    for r in todo:
+        diffs = difference_metrics(read_per_trial(client, r.info.run_id), solo_trials)
+        client.log_batch(r.info.run_id, metrics=[Metric(k, v, now, 0) for k, v in diffs.items()])
+        client.set_tag(r.info.run_id, "vip.diffs_solo_run", solo_id)
+    return len(todo)
