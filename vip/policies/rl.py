@@ -154,8 +154,9 @@ def registered(model: str, name: str = "rl", sample_rate_hz: float = 50.0,
     return RLAssistant(load_registered_actor(model, train_command), name=name, sample_rate_hz=sample_rate_hz)
 
 
-def external(path: str, algo: str = "sac", name: str = "external", sample_rate_hz: float = 50.0) -> RLAssistant:
+def external(path: str | None = None, algo: str = "sac", name: str = "external", sample_rate_hz: float = 50.0) -> RLAssistant:
     """Builder: any SB3 zip with the [cos θ, sin θ, ω] → d contract (`assistant.path`, `assistant.algo`)."""
     if not path:
-        raise ValueError("path is required: assistant=external assistant.path=/path/model.zip assistant.algo=sac")
+        raise ValueError(f"path={path!r} is invalid: expected an SB3 zip "
+                         "(assistant=external assistant.path=/path/model.zip assistant.algo=sac)")
     return RLAssistant(SB3Actor(load_sb3(path, algo).policy), name=name, sample_rate_hz=sample_rate_hz)

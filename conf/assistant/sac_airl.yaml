@@ -1,0 +1,8 @@
+# SAC-AIRL assistant (imitation AIRL on the Good experts): the model `python -m vip.train model=rl/sac_airl` registers
+# (newest version; pin one with assistant.model=models:/vip-rl-sac_airl@paper or .../vip-rl-sac_airl/3). Acts at 50 Hz with its
+# deterministic action on [cos θ, sin θ, ω]. Its hyper-parameters live in conf/model/rl/sac_airl.yaml.
+name: sac_airl
+_target_: vip.policies.rl.registered
+model: models:/vip-rl-sac_airl
+train_command: python -m vip.train model=rl/sac_airl   # named in the error when the model is missing
+sample_rate_hz: 50.0
