@@ -44,6 +44,8 @@ def prepare_store(tracking: Mapping) -> str:
     if uri.startswith("sqlite:///"):
         Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
     mlflow.set_tracking_uri(uri)
+    registry = tracking.get("registry_uri")
+    mlflow.set_registry_uri(absolute_uri(str(registry)) if registry else uri)
     name = str(tracking.get("experiment", "vip"))
     client = MlflowClient()
     exp = client.get_experiment_by_name(name)

@@ -2,5 +2,6 @@
 uri: sqlite:///outputs/mlflow.db
 artifact_root: outputs/mlartifacts
 experiment: vip
+registry_uri: ${oc.env:VIP_REGISTRY_URI,null}   # model registry; null = the tracking store
 log_trials: true               # per-step trial logs (parquet, zstd) as artifacts
 log_plots: true                # phase plot per cell

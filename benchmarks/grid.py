@@ -1,0 +1,67 @@
+"""Grid benchmark: wall time of a whole sweep at 3 and at 30 trials per cell.
+
+Runs `python -m vip.run -m experiment=<experiment> trial.n_trials=N` into a fresh MLflow store
+in a scratch directory (the registered models are read from the project's store through
+`tracking.registry_uri`, so train them first: make models pilots), then prints the sweep's wall
+time, the per-cell wall (run start → end), and the share of time spent outside the simulation
+(process start-up, model loading, logging): 1 − Σ simulate / (workers × wall).
+Usage: python benchmarks/grid.py [--experiment digital_twins] [--trials 3 30] [--workers 2]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def sweep(experiment: str, n_trials: int, workers: int, extra: list[str]) -> dict:
+    import mlflow
+
+    with tempfile.TemporaryDirectory() as tmp:
+        store = f"sqlite:///{tmp}/mlflow.db"
+        args = [sys.executable, "-m", "vip.run", "-m", f"experiment={experiment}", f"trial.n_trials={n_trials}",
+                f"hydra.launcher.n_jobs={workers}", f"tracking.uri={store}",
+                f"tracking.artifact_root={tmp}/mlartifacts", f"hydra.sweep.dir={tmp}/multirun", *extra]
+        env = {**os.environ, "VIP_REGISTRY_URI": os.environ.get(
+            "VIP_REGISTRY_URI", f"sqlite:///{ROOT}/outputs/mlflow.db")}
+        t = time.perf_counter()
+        r = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True)
+        wall = time.perf_counter() - t
+        if r.returncode != 0:
+            print(r.stderr[-3000:], file=sys.stderr)
+            raise SystemExit(f"grid benchmark: the sweep failed (exit {r.returncode})")
+        mlflow.set_tracking_uri(store)
+        runs = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
+    per_cell = (runs["end_time"] - runs["start_time"]).dt.total_seconds()
+    sim = runs["metrics.time_simulate_s"].sum()
+    return {"cells": len(runs), "wall_s": wall, "cell_mean_s": per_cell.mean(), "cell_max_s": per_cell.max(),
+            "simulate_s": sim, "outside_share": 1 - sim / (workers * wall)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--experiment", default="digital_twins")
+    ap.add_argument("--trials", type=int, nargs="+", default=[3, 30])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("extra", nargs="*", help="more Hydra overrides")
+    a = ap.parse_args()
+    results = {n: sweep(a.experiment, n, a.workers, a.extra) for n in a.trials}
+    print(f"{'trials':>6} {'cells':>6} {'wall s':>8} {'cell mean s':>11} {'cell max s':>10} {'simulate s':>10} "
+          f"{'outside sim':>11}")
+    for n, r in results.items():
+        print(f"{n:>6} {r['cells']:>6} {r['wall_s']:>8.1f} {r['cell_mean_s']:>11.2f} {r['cell_max_s']:>10.2f} "
+              f"{r['simulate_s']:>10.1f} {r['outside_share']:>10.0%}")
+    if len(results) >= 2:
+        lo, hi = min(results), max(results)
+        print(f"{hi}-trial grid / {lo}-trial grid wall: {results[hi]['wall_s'] / results[lo]['wall_s']:.2f}× "
+              f"(serial in trials would be {hi / lo:.0f}×; budget ≤ 4×)")
+
+
+if __name__ == "__main__":
+    main()

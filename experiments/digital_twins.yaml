@@ -1,0 +1,27 @@
+# @package _global_
+# The digital-twins study (paper §5.1): 6 pilots × (21 assistants + the solo baseline) = 132 cells,
+# 3 × 30-s trials per cell, the GRU crash predictor gating suggestions, 2 joblib workers.
+#   python -m vip.run -m experiment=digital_twins          (make grid)
+#   python -m vip.run -m experiment=digital_twins trial.n_trials=30
+# Trial i of every cell of a pilot shares its seed, so assisted and solo trials pair.
+defaults:
+  - override /crash_predictor: gru
+
+experiment_name: digital_twins
+trial:
+  n_trials: 3
+  duration_s: 30.0
+  seed: 0
+tracking:
+  log_plots: false             # phase plots are drawn by the report from the stored trial logs
+
+hydra:
+  sweeper:
+    params:
+      pilot: good_mars,med_mars,bad_mars,good_vip,med_vip,bad_vip
+      assistant: >-
+        none,sac,ddpg,sac_bc,ddpg_bc,sac_airl,
+        mlp_g_0.2,mlp_g_0.3f0.1,mlp_g_0.5,mlp_gmb_0,
+        rnn_g_0.2,rnn_g_0.3f0.1,rnn_g_0.5,rnn_gmb_0.2,
+        lstm_g_0.2,lstm_g_0.3f0.1,lstm_g_0.5,lstm_gmb_0.2,
+        gru_g_0.2,gru_g_0.3f0.1,gru_g_0.5,gru_gmb_0.2
