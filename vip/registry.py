@@ -65,7 +65,7 @@ def log_torch(module, registered_name: str, artifact_name: str = "model"):
 
 
 @lru_cache(maxsize=64)
-def _load_torch_version(name: str, version: str, tracking_uri: str):
+def _load_torch_version(name: str, version: str, registry_uri: str):
     module = mlflow.pytorch.load_model(f"models:/{name}/{version}", map_location="cpu")
     module.eval()
     return module
@@ -74,4 +74,4 @@ def _load_torch_version(name: str, version: str, tracking_uri: str):
 def load_torch(uri_or_name: str, train_command: str | None = None):
     """Load a registered torch module in eval mode (cached per process and version)."""
     mv = resolve(uri_or_name, train_command)
-    return _load_torch_version(mv.name, str(mv.version), mlflow.get_tracking_uri())
+    return _load_torch_version(mv.name, str(mv.version), mlflow.get_registry_uri())
