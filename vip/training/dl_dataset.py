@@ -96,7 +96,8 @@ def split_trials(frame: pd.DataFrame, validation_fraction: float = 0.1, test_fra
 
     Each participant's trials are permuted with a generator seeded by (seed, participant index
     in sorted order); the first round(test·n) are test, the next round(validation·n) validation
-    (each at least 1 when the participant has ≥ 3 trials), the rest train."""
+    (each at least 1 when the participant has ≥ 3 trials), the rest train. If a split is still
+    empty (participants with 1–2 trials), one whole training trial is moved into it."""
     trials = frame[list(TRIAL_KEYS)].drop_duplicates()
     out: dict[str, set[tuple]] = {s: set() for s in SPLITS}
     for k, (subject, group) in enumerate(sorted(trials.groupby("subject", observed=True), key=lambda g: str(g[0]))):
@@ -112,6 +113,15 @@ def split_trials(frame: pd.DataFrame, validation_fraction: float = 0.1, test_fra
         for j, i in enumerate(order):
             split = "test" if j < n_test else "validation" if j < n_test + n_val else "train"
             out[split].add(keys[i])
+    # Few trials per participant (quick data): move whole trials from train until every split
+    # that should exist has one, drawn with the same seed.
+    rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(10**6,)))
+    for split, frac in (("test", test_fraction), ("validation", validation_fraction)):
+        if frac > 0 and not out[split] and len(out["train"]) >= 2:
+            pool = sorted(out["train"])
+            moved = pool[int(rng.integers(len(pool)))]
+            out["train"].discard(moved)
+            out[split].add(moved)
     return out
 
 

@@ -1,0 +1,30 @@
+# GRU digital twin / assistant (vip.models.recurrent): 4 × 100 recurrent layers + FC [100, 100, 100].
+#   python -m vip.train model=dl/gru model.subset=good model.window_s=0.2
+name: dl-gru
+trainer: vip.training.dl.trainer
+arch: gru
+hidden_size: 100
+num_layers: 4
+fc: [100, 100, 100]
+dropout: 0.1                   # between recurrent layers and after each FC layer
+activation: tanh
+window_s: 0.2                  # seconds of past samples (0.2 → 11 samples at 50 Hz); 0.3, 0.5 in the zoo
+future_s: 0.0                  # 0: predict the next sample; 0.1 with the 0.3-s window
+subset: good                   # good | med | bad | good_med | good_med_bad
+source: mars                   # mars | vip: which human data (data.<source>.path)
+people_per_group: null         # null: everybody in the subset; the VIP twins use 3 per group
+variant: ""                    # name suffix for a second instance (e.g. the assistant copy of a pilot)
+lr: 1.0e-3                     # Adam, Huber loss (delta 1) on normalised targets
+min_delta: 1.0e-4              # early stopping on validation MAE
+validation_fraction: 0.1       # of each participant's trials (validation is not the test set)
+test_fraction: 0.1
+split_seed: 0                  # the trial split; `seed` (top level) seeds weights and sampling
+pad: edge                      # windows reaching before a segment start repeat its first sample
+progress: true                 # tqdm bar per epoch
+# Sample budgets per profile. The study trained for up to 1000 epochs over every window (batch 10000,
+# patience 50) on a GPU; on 2 CPU cores each epoch draws `samples_per_epoch` training windows instead.
+#   quick: minutes for the whole zoo (CI, trying things out) — the models are rough
+#   paper: the 40 MARS models + 3 VIP twins in about an hour on 2 cores
+budget:
+  quick: {samples_per_epoch: 3000, max_epochs: 3, patience: 2, batch_size: 250, eval_samples: 1000, test_samples: 5000}
+  paper: {samples_per_epoch: 16000, max_epochs: 10, patience: 3, batch_size: 500, eval_samples: 4000, test_samples: 20000}

@@ -1,0 +1,100 @@
+"""DL regressors: input contract, normalisation inside the module, names; a tiny training run."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from vip.data.schema import mars_trial_key
+from vip.models.dl_common import FEATURES
+from vip.models.mlp import MLPRegressor
+from vip.models.recurrent import RecurrentRegressor, build
+from vip.training import dl
+
+torch.set_num_threads(1)
+
+
+@pytest.mark.parametrize("arch", ["mlp", "rnn", "lstm", "gru"])
+def test_shapes_and_window_length(arch):
+    torch.manual_seed(0)
+    m = build(arch, window_s=0.2, sample_rate_hz=50.0)
+    assert m.n_steps == 11 and m.arch == arch
+    y = m(torch.randn(7, 11, 3))
+    assert y.shape == (7,)
+    with pytest.raises(ValueError, match=r"expected input \(B, 11, 3\)"):
+        m(torch.randn(7, 10, 3))
+
+
+def test_study_architecture_defaults():
+    lstm = RecurrentRegressor("lstm")
+    assert lstm.lstm.num_layers == 4 and lstm.lstm.hidden_size == 100 and lstm.lstm.input_size == 3
+    assert [b[0].out_features for b in lstm.hidden_layers] == [100, 100, 100]
+    assert isinstance(lstm.hidden_layers[0][2], torch.nn.Dropout)
+    mlp = MLPRegressor(window_s=0.0)
+    assert mlp.hidden_layers[0][0].in_features == 3 and isinstance(mlp.hidden_layers[0][1], torch.nn.Tanh)
+    assert "lstm.weight_ih_l0" in lstm.state_dict() and "output_layer.weight" in mlp.state_dict()
+
+
+def test_normalisation_lives_in_the_module():
+    torch.manual_seed(0)
+    m = MLPRegressor(window_s=0.0).eval()
+    m.fit_normalization([0.1, -0.2, 0.05], [0.3, 0.0, 0.25], 0.01, 0.2)
+    sd = m.state_dict()
+    assert torch.allclose(sd["x_std"], torch.tensor([0.3, 1.0, 0.25]))  # SD 0 → 1
+    x = torch.randn(5, 1, 3)
+    z = (x - torch.tensor([0.1, -0.2, 0.05])) / torch.tensor([0.3, 1.0, 0.25])
+    expected = m.core(z) * 0.2 + 0.01
+    assert torch.allclose(m(x), expected)
+    assert FEATURES == ("theta_rad", "omega_rad_s", "d")
+
+
+def test_registered_names_and_commands():
+    assert dl.registered_name("lstm", "good", 0.2) == "vip-dl-lstm-good-w0.2-mars"
+    assert dl.registered_name("gru", "med", 0.3, 0.1) == "vip-dl-gru-med-w0.3f0.1-mars"
+    assert dl.registered_name("mlp", "good_med_bad", 0.0) == "vip-dl-mlp-good_med_bad-w0-mars"
+    assert dl.registered_name("lstm", "good", 0.2, source="vip", variant="assistant") == \
+        "vip-dl-lstm-good-w0.2-vip-assistant"
+    for args in [("gru", "med", 0.3, 0.1, "mars", ""), ("mlp", "bad", 0.5, 0.0, "vip", ""),
+                 ("lstm", "good", 0.2, 0.0, "mars", "assistant")]:
+        p = dl.parse_registered_name(dl.registered_name(*args))
+        assert (p["arch"], p["subset"], p["window_s"], p["future_s"], p["source"], p["variant"]) == args
+    assert dl.command_for("vip-dl-gru-med-w0.3f0.1-mars") == \
+        "python -m vip.train model=dl/gru model.subset=med model.window_s=0.3 model.future_s=0.1"
+    assert dl.command_for("something-else") is None
+
+
+def policy_frame(n_people: int = 4, trials: int = 4, n: int = 300, seed: int = 0) -> pd.DataFrame:
+    """Trials of a noisy PD law d = −(0.8 θ + 0.3 ω) on smooth oscillations (tidy frame)."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for p in range(n_people):
+        for t in range(1, trials + 1):
+            t_s = np.arange(n) / 50.0
+            amp, freq, phase = rng.uniform(0.05, 0.3), rng.uniform(0.3, 1.0), rng.uniform(0, 2 * np.pi)
+            theta = amp * np.sin(2 * np.pi * freq * t_s + phase)
+            omega = amp * 2 * np.pi * freq * np.cos(2 * np.pi * freq * t_s + phase)
+            d = np.clip(-(0.8 * theta + 0.3 * omega) + rng.normal(0, 0.01, n), -1, 1)
+            rows.append(pd.DataFrame({"subject": f"xx_P{p}", "day": 1, "trial": t, "trial_key": mars_trial_key(1, f"xx_P{p}", t),
+                                      "phase": 3, "t_s": np.arange(n) / 50.0, "theta_rad": theta,
+                                      "omega_rad_s": omega, "d": d,
+                                      "proficiency": ["Good", "Medium", "Bad", "Good"][p % 4]}))
+    f = pd.concat(rows, ignore_index=True)
+    f["subject"] = f["subject"].astype("category")
+    return f
+
+
+def test_fit_learns_and_early_stops():
+    from vip.training import dl_dataset as dd
+
+    torch.manual_seed(0)
+    f = policy_frame()
+    splits, rate = dd.make_splits(f, dd.DatasetSpec(window_s=0.0, subset="good_med_bad"))
+    m = build("mlp", window_s=0.0, sample_rate_hz=rate)
+    m.fit_normalization(*dd.input_statistics(splits["train"]))
+    before = dl._errors(m, splits["test"], np.arange(len(splits["test"])))[0]
+    budget = {"samples_per_epoch": 3000, "max_epochs": 12, "patience": 3, "batch_size": 30,
+              "eval_samples": 500, "test_samples": 1000}
+    out = dl.fit(m, splits, budget, lr=1e-3, seed=0, progress=False)
+    after = dl._errors(m, splits["test"], np.arange(len(splits["test"])))[0]
+    assert after < 0.5 * before and out["epochs_run"] <= 12 and out["best_epoch"] >= 0

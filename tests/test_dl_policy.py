@@ -1,0 +1,139 @@
+"""The DL policy adapter in the engine: window alignment, registry round trip, missing models."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from vip.models.recurrent import build
+from vip.policies.dl import DLPolicy, dl_policy
+from vip.sim.engine import TrialParams, simulate
+from vip.sim.physics import PhysicsParams
+
+torch.set_num_threads(1)
+
+
+class RecordingDLPolicy(DLPolicy):
+    """The real adapter, keeping a copy of every window it turns into network input."""
+
+    def reset(self, n_trials, rngs):
+        super().reset(n_trials, rngs)
+        self.seen = []
+
+    def act(self, window, rows):
+        self.seen.append(window.copy())
+        return super().act(window, rows)
+
+
+def lstm_50hz(seed: int = 0):
+    torch.manual_seed(seed)
+    m = build("lstm", window_s=0.2, sample_rate_hz=50.0).eval()
+    m.fit_normalization([0.0, 0.0, 0.0], [0.2, 0.5, 0.3], 0.0, 0.3)
+    return m
+
+
+def test_engine_hands_a_50hz_02s_model_its_11_past_samples_with_omega_in_its_own_column():
+    pol = RecordingDLPolicy(lstm_50hz(), name="probe")
+    assert (pol.sample_rate_hz, pol.window_samples) == (50.0, 11)
+    log = simulate(PhysicsParams(), TrialParams(n_trials=2, duration_s=2.0, seed=4), pol)
+    assert len(pol.seen) == log.n_steps // 4  # a 50-Hz policy acts on every 4th 5-ms step
+    checked = 0
+    for k, w in enumerate(pol.seen):
+        n = 4 * k
+        assert w.shape == (2, 11, 4)
+        steps = n - 4 * np.arange(10, -1, -1)  # oldest → newest, 20 ms apart, newest = now
+        for b in range(2):
+            since_reset = np.flatnonzero(log.reset[b, : n + 1])
+            if steps[0] < since_reset[-1] or steps[0] < 0:
+                continue  # window reaches before a reset: the engine pads it with the reset state
+            assert np.array_equal(w[b, :, 0], log.theta_rad[b, steps])
+            assert np.array_equal(w[b, :, 1], log.omega_rad_s[b, steps])    # ω, not θ again
+            # D = the deflection executed on the step that led to the sample (0 at a reset state)
+            d_before = np.where(log.reset[b, steps], 0.0, log.d[b, np.maximum(steps - 1, 0)])
+            assert np.array_equal(w[b, :, 2], d_before)
+            checked += 1
+    assert checked > 20
+    # the network input is exactly [θ, ω, d] of those samples
+    x = np.ascontiguousarray(pol.seen[-1][:, :, [0, 1, 2]], dtype=np.float32)
+    with torch.no_grad():
+        direct = pol.module(torch.from_numpy(x)).numpy().astype(np.float64)
+    assert np.array_equal(direct, pol.act(pol.seen[-1], np.arange(2)))
+    assert not np.allclose(pol.seen[-1][:, :, 0], pol.seen[-1][:, :, 1])
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    from vip import tracking
+
+    root = tmp_path_factory.mktemp("mlflow")
+    exp = tracking.prepare_store({"uri": f"sqlite:///{root}/mlflow.db", "artifact_root": str(root / "art"),
+                                  "experiment": "test"})
+    return exp
+
+
+def test_save_register_load_act_is_bit_identical(store):
+    import mlflow
+
+    from vip import registry
+
+    module = lstm_50hz(seed=3)
+    rng = np.random.default_rng(0)
+    window = np.concatenate([rng.normal(0, 0.2, (5, 11, 3)), np.zeros((5, 11, 1))], axis=2)
+    before = DLPolicy(module, "before").act(window, np.arange(5))
+    with mlflow.start_run(experiment_id=store):
+        mv = registry.log_torch(module, "vip-dl-lstm-good-w0.2-mars")
+    registry.set_alias(mv.name, "good_mars", mv.version)
+    pol = dl_policy("models:/vip-dl-lstm-good-w0.2-mars@good_mars", name="loaded")
+    assert type(pol.module) is type(module) and pol.module is not module
+    assert np.array_equal(before, pol.act(window, np.arange(5)))
+    phys, trial = PhysicsParams(), TrialParams(n_trials=2, duration_s=1.0, seed=1)
+    a = simulate(phys, trial, DLPolicy(module, "a"))
+    b = simulate(phys, trial, pol)
+    assert np.array_equal(a.d, b.d) and np.array_equal(a.theta_rad, b.theta_rad)
+
+
+def test_unregistered_model_fails_at_once_with_the_train_command(store):
+    from vip.config import build_policy
+    from vip.registry import ModelNotRegistered
+
+    with pytest.raises(ModelNotRegistered) as e:
+        build_policy({"_target_": "vip.policies.dl.dl_policy", "name": "gru_m",
+                      "model": "models:/vip-dl-gru-med-w0.3f0.1-mars"}, "assistant")
+    assert ("python -m vip.train model=dl/gru model.subset=med model.window_s=0.3 model.future_s=0.1"
+            in str(e.value))
+    with pytest.raises(ModelNotRegistered, match="python -m vip.select_pilots"):
+        dl_policy("models:/vip-twin-bad-vip@bad_vip")
+
+
+def test_tiny_training_run_through_vip_train(store, tmp_path):
+    """Compose `python -m vip.train model=dl/mlp ...` and run it on a small MARS-format file."""
+    import sys
+
+    from hydra import compose, initialize_config_dir
+
+    from vip import registry, train
+    from vip.data import loaders
+
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).parent))
+    from test_dl_models import policy_frame
+
+    frame = policy_frame(n_people=3, trials=3, n=200)
+    loaders.write(frame, tmp_path / "data_all.csv", "mars")
+    loaders.write_proficiency({f"xx_P{p}": ["Good", "Medium", "Bad"][p % 3] for p in range(3)},
+                              tmp_path / "prof.csv")
+    import mlflow
+
+    uri = mlflow.get_tracking_uri()
+    with initialize_config_dir(config_dir=train.CONF_DIR, version_base="1.3"):
+        cfg = compose(config_name="train", overrides=[
+            "model=dl/mlp", "model.subset=good_med_bad", "model.window_s=0.1", "model.progress=false",
+            f"data.mars.path={tmp_path / 'data_all.csv'}", f"data.mars.proficiency_path={tmp_path / 'prof.csv'}",
+            f"tracking.uri={uri}", "tracking.experiment=test",
+            "model.budget.quick.samples_per_epoch=500", "model.budget.quick.max_epochs=2"])
+    out = train.train(cfg)
+    assert out["registered_name"] == "vip-dl-mlp-good_med_bad-w0.1-mars"
+    assert np.isfinite(out["test_mae"]) and out["epochs_run"] >= 1
+    pol = dl_policy("models:/vip-dl-mlp-good_med_bad-w0.1-mars")
+    assert pol.window_samples == 6 and pol.sample_rate_hz == 50.0
+    mv = registry.resolve("vip-dl-mlp-good_med_bad-w0.1-mars")
+    assert mv.tags["train_command"].startswith("python -m vip.train model=dl/mlp model.subset=good_med_bad")

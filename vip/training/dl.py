@@ -1,0 +1,287 @@
+"""Train one deep-learning twin / assistant and register it: `python -m vip.train model=dl/<arch> ...`.
+
+    python -m vip.train model=dl/lstm model.subset=good model.window_s=0.2
+    python -m vip.train model=dl/gru model.subset=med model.window_s=0.3 model.future_s=0.1
+    python -m vip.train model=dl/mlp model.subset=bad model.window_s=0.5 profile=paper
+    python -m vip.train -m experiment=dl_zoo            # the 40 MARS models (joblib, 2 workers)
+
+What happens (why in brackets):
+
+1. The human data of `model.source` (`data.mars` / `data.vip` paths) is loaded once per process
+   and cut into windows at its own rate (`vip.training.dl_dataset`: segments never cross a
+   crash; trials split into train / validation / test — validation is not the test set).
+2. Normalisation statistics from the training windows go into the module (the policy then needs
+   nothing but the module to act).
+3. Adam on the Huber loss (δ = 1) of normalised targets, as in the study. Each epoch draws
+   `samples_per_epoch` training windows with the seeded generator [the study's full passes over
+   millions of windows do not fit a 2-core budget; the profile sets the sample budget]. Early
+   stopping on validation MAE (min_delta, patience); the best epoch's weights are kept.
+4. Test MAE / RMSE (deflection units) on held-out trials are logged; the module is logged with
+   `mlflow.pytorch` and registered as `registered_name(model)`, e.g.
+   `vip-dl-lstm-good-w0.2-mars`, `vip-dl-gru-med-w0.3f0.1-mars`, `vip-dl-mlp-good_med_bad-w0-mars`.
+
+Everything random (weight init, dropout, epoch draws) is seeded from the run's `seed`.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from vip.config import ConfigError, to_container
+
+ARCHS = ("mlp", "rnn", "lstm", "gru")
+SOURCES = ("mars", "vip")
+BUDGET_KEYS = ("samples_per_epoch", "max_epochs", "patience", "batch_size", "eval_samples", "test_samples")
+
+
+def fmt_seconds(x: float) -> str:
+    """0.2 → '0.2', 0.0 → '0', 0.30 → '0.3' (names and commands)."""
+    s = f"{float(x):.3f}".rstrip("0").rstrip(".")
+    return s or "0"
+
+
+def registered_name(arch: str, subset: str, window_s: float, future_s: float = 0.0, source: str = "mars",
+                    variant: str = "") -> str:
+    """The registry name of a zoo model: `vip-dl-<arch>-<subset>-w<window>[f<future>]-<source>[-<variant>]`."""
+    w = f"w{fmt_seconds(window_s)}" + (f"f{fmt_seconds(future_s)}" if future_s > 0 else "")
+    name = f"vip-dl-{arch}-{subset}-{w}-{source}"
+    return f"{name}-{variant}" if variant else name
+
+
+def parse_registered_name(name: str) -> dict | None:
+    """Inverse of `registered_name` (None if the name is not a zoo name)."""
+    import re
+
+    m = re.fullmatch(r"vip-dl-(mlp|rnn|lstm|gru)-([a-z_]+)-w([0-9.]+)(?:f([0-9.]+))?-(mars|vip)(?:-([A-Za-z0-9_]+))?",
+                     name)
+    if not m:
+        return None
+    return {"arch": m[1], "subset": m[2], "window_s": float(m[3]), "future_s": float(m[4] or 0.0),
+            "source": m[5], "variant": m[6] or ""}
+
+
+def train_command(arch: str, subset: str, window_s: float, future_s: float = 0.0, source: str = "mars",
+                  variant: str = "", seed: int | None = None, profile: str | None = None) -> str:
+    """The exact command that trains (and registers) that model."""
+    cmd = (f"python -m vip.train model=dl/{arch} model.subset={subset} "
+           f"model.window_s={fmt_seconds(window_s)}")
+    if future_s > 0:
+        cmd += f" model.future_s={fmt_seconds(future_s)}"
+    if source != "mars":
+        cmd += f" model.source={source}"
+    if variant:
+        cmd += f" model.variant={variant}"
+    if seed is not None:
+        cmd += f" seed={seed}"
+    if profile:
+        cmd += f" profile={profile}"
+    return cmd
+
+
+def command_for(name: str) -> str | None:
+    p = parse_registered_name(name)
+    if p is None:
+        return None
+    return train_command(p["arch"], p["subset"], p["window_s"], p["future_s"], p["source"], p["variant"])
+
+
+def validate(cfg) -> None:
+    """Checks of the model section (run by vip.train before any store or run is touched)."""
+    from vip.training.dl_dataset import SUBSETS
+
+    c = to_container(cfg)
+    m = c["model"]
+
+    def need(cond: bool, key: str, expected: str) -> None:
+        if not cond:
+            raise ConfigError(f"model.{key}={m.get(key)!r} is invalid: expected {expected}")
+
+    need(m.get("arch") in ARCHS, "arch", f"one of {', '.join(ARCHS)}")
+    need(m.get("subset") in SUBSETS, "subset", f"one of {', '.join(SUBSETS)}")
+    need(m.get("source") in SOURCES, "source", f"one of {', '.join(SOURCES)}")
+    for key in ("window_s", "future_s"):
+        v = m.get(key)
+        need(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 5, key, "seconds in [0, 5]")
+    need(isinstance(m.get("variant", ""), str) and all(ch.isalnum() or ch == "_" for ch in m.get("variant", "")),
+         "variant", "letters, digits or _ (a name suffix)")
+    need(isinstance(m.get("lr"), (int, float)) and m["lr"] > 0, "lr", "a learning rate > 0")
+    ppg = m.get("people_per_group")
+    need(ppg is None or (isinstance(ppg, int) and ppg >= 1), "people_per_group", "null or an integer ≥ 1")
+    budgets = m.get("budget", {})
+    profile = c.get("profile")
+    if not isinstance(budgets, dict) or profile not in budgets:
+        raise ConfigError(f"model.budget.{profile} is missing: expected a budget per profile (quick, paper)")
+    for key in BUDGET_KEYS:
+        v = budgets[profile].get(key)
+        if not (isinstance(v, int) and not isinstance(v, bool) and v >= (0 if key == "patience" else 1)):
+            raise ConfigError(f"model.budget.{profile}.{key}={v!r} is invalid: expected a whole number ≥ 1")
+    src = (c.get("data") or {}).get(m.get("source"))
+    if not isinstance(src, dict) or "path" not in src:
+        raise ConfigError(f"data.{m.get('source')}.path is missing: expected the {m.get('source')} data file")
+
+
+@lru_cache(maxsize=2)
+def _load(path: str, proficiency_path: str | None, fmt: str | None, mtime: float):
+    from vip.data import loaders
+
+    return loaders.load(path, fmt=fmt, proficiency_path=proficiency_path)
+
+
+def load_source(data_cfg: dict, source: str):
+    """The tidy frame of `source` (cached per process: a sweep's jobs share one worker)."""
+    from vip.data.loaders import DataError
+
+    s = data_cfg[source]
+    path = Path(str(s["path"]))
+    if not path.exists():
+        raise DataError(path, None, None,
+                        "file not found; generate the synthetic data with: python -m vip.data.generate")
+    prof = s.get("proficiency_path") or s.get("proficiency")
+    return _load(str(path), str(prof) if prof else None, "vip" if source == "vip" else None, path.stat().st_mtime)
+
+
+def _predict(module, w, idx, batch: int = 4096) -> np.ndarray:
+    import torch
+
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(idx), batch):
+            x = torch.from_numpy(w.windows(idx[i:i + batch]))
+            out.append(module(x).numpy())
+    return np.concatenate(out) if out else np.zeros(0, np.float32)
+
+
+def _errors(module, w, idx) -> tuple[float, float]:
+    """MAE and RMSE in deflection units (predictions clipped to [−1, 1] like the engine does)."""
+    if len(idx) == 0:
+        return float("nan"), float("nan")
+    err = np.clip(_predict(module, w, idx), -1, 1) - w.targets[idx]
+    return float(np.mean(np.abs(err))), float(np.sqrt(np.mean(err ** 2)))
+
+
+def fit(module, splits: dict, budget: dict, lr: float, seed: int, min_delta: float = 1e-4,
+        log_metric=None, progress: bool = True, label: str = "") -> dict:
+    """Adam + Huber on normalised targets, early stopping on validation MAE; restores the best epoch."""
+    import torch
+    from tqdm import tqdm
+
+    rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(1,)))
+    train, val = splits["train"], splits["validation"]
+    if len(train) == 0 or len(val) == 0:
+        raise ValueError(f"empty split (train {len(train)}, validation {len(val)} windows): more trials are needed")
+    val_idx = np.sort(rng.choice(len(val), min(len(val), budget["eval_samples"]), replace=False))
+    opt = torch.optim.Adam(module.parameters(), lr=lr)
+    loss_fn = torch.nn.HuberLoss(delta=1.0)
+    targets_z = module.normalize_target(torch.from_numpy(train.targets))
+    best = {"val_mae": math.inf, "epoch": -1, "state": None}
+    bs = budget["batch_size"]
+    n_epoch = min(len(train), budget["samples_per_epoch"])
+    bar = tqdm(range(budget["max_epochs"]), desc=label or "train", unit="epoch", disable=not progress,
+               file=sys.stderr, mininterval=2.0)
+    epochs_run = 0
+    for epoch in bar:
+        module.train()
+        draw = rng.choice(len(train), n_epoch, replace=False)
+        total, count = 0.0, 0
+        for i in range(0, n_epoch, bs):
+            b = draw[i:i + bs]
+            x = torch.from_numpy(train.windows(b))
+            opt.zero_grad()
+            loss = loss_fn(module.forward_normalized(x), targets_z[b])
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(b)
+            count += len(b)
+        module.eval()
+        val_mae, val_rmse = _errors(module, val, val_idx)
+        epochs_run = epoch + 1
+        if log_metric:
+            log_metric("train_huber", total / max(count, 1), epoch)
+            log_metric("val_mae", val_mae, epoch)
+            log_metric("val_rmse", val_rmse, epoch)
+        bar.set_postfix(loss=f"{total / max(count, 1):.4f}", val_mae=f"{val_mae:.4f}")
+        if val_mae < best["val_mae"] - min_delta:
+            best = {"val_mae": val_mae, "epoch": epoch,
+                    "state": {k: v.detach().clone() for k, v in module.state_dict().items()}}
+        elif epoch - best["epoch"] >= budget["patience"]:
+            break
+    if best["state"] is not None:
+        module.load_state_dict(best["state"])
+    module.eval()
+    return {"best_epoch": best["epoch"], "epochs_run": epochs_run, "val_mae": best["val_mae"]}
+
+
+def build_module(m: dict, rate_hz: float):
+    from vip.models.recurrent import build
+
+    return build(m["arch"], hidden=list(m.get("hidden", [100, 100, 100])),
+                 hidden_size=int(m.get("hidden_size", 100)), num_layers=int(m.get("num_layers", 4)),
+                 fc=list(m.get("fc", [100, 100, 100])), dropout=float(m.get("dropout", 0.1)),
+                 activation=str(m.get("activation", "tanh")), sample_rate_hz=rate_hz,
+                 window_s=float(m["window_s"]), future_s=float(m["future_s"]), subset=m["subset"],
+                 source=m["source"])
+
+
+def trainer(cfg) -> dict:
+    """vip.train entry: data → windows → fit → test → log + register. Returns the test metrics."""
+    import mlflow
+    import torch
+    from mlflow.tracking import MlflowClient
+
+    from vip import registry
+    from vip.training import dl_dataset as dd
+
+    torch.set_num_threads(1)
+    c = to_container(cfg)
+    m, seed, profile = c["model"], int(c.get("seed", 0)), c["profile"]
+    budget = m["budget"][profile]
+    name = registered_name(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m.get("variant", ""))
+    cmd = train_command(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m.get("variant", ""))
+    t0 = time.perf_counter()
+    frame = load_source(c["data"], m["source"])
+    spec = dd.DatasetSpec(window_s=float(m["window_s"]), future_s=float(m["future_s"]), subset=m["subset"],
+                          people_per_group=m.get("people_per_group"),
+                          validation_fraction=float(m.get("validation_fraction", 0.1)),
+                          test_fraction=float(m.get("test_fraction", 0.1)), pad=str(m.get("pad", "edge")))
+    rate = float(c["data"][m["source"]].get("rate_hz") or 0) or None
+    splits, rate = dd.make_splits(frame, spec, seed=int(m.get("split_seed", 0)), sample_rate_hz=rate)
+    t_data = time.perf_counter() - t0
+
+    torch.manual_seed(seed)
+    module = build_module(m, rate)
+    module.fit_normalization(*dd.input_statistics(splits["train"], seed=seed))
+    mlflow.set_tags({"vip.registered_name": name, "vip.train_command": cmd})
+    mlflow.log_params({"n_train_windows": len(splits["train"]), "n_validation_windows": len(splits["validation"]),
+                       "n_test_windows": len(splits["test"]), "n_steps": module.n_steps,
+                       "n_future": splits["train"].n_future, "sample_rate_hz": rate})
+    t1 = time.perf_counter()
+    result = fit(module, splits, budget, float(m["lr"]), seed, float(m.get("min_delta", 1e-4)),
+                 log_metric=lambda k, v, s: mlflow.log_metric(k, v, step=s),
+                 progress=bool(m.get("progress", True)), label=name)
+    t_fit = time.perf_counter() - t1
+
+    rng = np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(2,)))
+    test = splits["test"]
+    test_idx = np.sort(rng.choice(len(test), min(len(test), budget["test_samples"]), replace=False))
+    test_mae, test_rmse = _errors(module, test, test_idx)
+    # a baseline every regressor must beat: "repeat the deflection of the newest sample"
+    hold = np.clip(test.view[test.anchors[test_idx], -1, 2], -1, 1) - test.targets[test_idx]
+    metrics = {"test_mae": test_mae, "test_rmse": test_rmse, "test_mae_hold_last": float(np.mean(np.abs(hold))),
+               "best_val_mae": result["val_mae"], "best_epoch": result["best_epoch"],
+               "epochs_run": result["epochs_run"], "time_data_s": t_data, "time_fit_s": t_fit}
+    mlflow.log_metrics(metrics)
+    mv = registry.log_torch(module, name)
+    client = MlflowClient()
+    for k, v in {**module.describe(), "seed": seed, "profile": profile, "test_mae": f"{test_mae:.5f}",
+                 "test_rmse": f"{test_rmse:.5f}", "train_command": cmd}.items():
+        client.set_model_version_tag(name, mv.version, k, str(v))
+    print(f"[vip] {name} v{mv.version}: test MAE {test_mae:.4f} RMSE {test_rmse:.4f} "
+          f"(hold-last MAE {metrics['test_mae_hold_last']:.4f}); {result['epochs_run']} epochs, "
+          f"fit {t_fit:.1f} s, pid {os.getpid()}")
+    return {"registered_name": name, "version": str(mv.version), **metrics}
