@@ -1,0 +1,30 @@
+"""`python -m vip.play [+study=human_ai session=1 participant=P01] [key=value ...]` (see conf/play.yaml)."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from vip.config import ConfigError, to_container
+from vip.play.realtime import SessionInterrupted
+
+CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="play")
+def _main(cfg: DictConfig):
+    from vip.play.app import play
+
+    try:
+        return play(to_container(cfg))
+    except SessionInterrupted:
+        sys.exit(3)
+    except (ConfigError, ValueError) as e:
+        print(f"vip.play: error: {e}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    _main()
