@@ -43,6 +43,7 @@ from vip.config import ConfigError, to_container
 from vip.policies.base import OMEGA, THETA
 
 ALIAS = "hitl"
+ORIGINAL_ALIAS = "original"
 KINDS = ("pd", "rl", "sac_airl", "dl")
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
@@ -76,6 +77,44 @@ def finetuned_policy_config(entry: Mapping, alias: str = ALIAS) -> dict:
     pol["model"] = uri
     pol["name"] = f"{pol.get('name', 'assistant')}_{alias}"
     return pol
+
+
+def original_policy_config(entry: Mapping) -> dict:
+    """The assistant's original policy config. A bare registered name means "newest version",
+    which after fine-tuning would be the `hitl` version; `finetune` therefore pins the version it
+    started from with alias `original`, and a bare name resolves to that alias when it exists."""
+    pol = dict(entry["policy"])
+    uri = pol.get("model")
+    if not uri:
+        return pol
+    from vip.registry import parse
+
+    name, alias, version = parse(str(uri))
+    if alias is None and version is None:
+        from mlflow.exceptions import MlflowException
+        from mlflow.tracking import MlflowClient
+
+        try:
+            MlflowClient().get_model_version_by_alias(name, ORIGINAL_ALIAS)
+            pol["model"] = f"models:/{name}@{ORIGINAL_ALIAS}"
+        except MlflowException:
+            pass
+    return pol
+
+
+def pin_original(entry: Mapping) -> None:
+    """Before registering a `hitl` version: give the version a bare name refers to now alias `original`."""
+    uri = entry["policy"].get("model")
+    if not uri:
+        return
+    from mlflow.tracking import MlflowClient
+
+    from vip.registry import parse, resolve
+
+    name, alias, version = parse(str(uri))
+    if alias is None and version is None:
+        mv = resolve(str(uri))
+        MlflowClient().set_registered_model_alias(name, ORIGINAL_ALIAS, str(mv.version))
 
 
 def finetune_command(key: str, study: str | None = None) -> str:
@@ -308,7 +347,7 @@ def _fit_airl(entry, data, t, cfg):
 
 def _dl_adapter():
     try:
-        from vip.policies import dl  # noqa: F401
+        from vip.policies import dl
     except ImportError:
         raise ConfigError("fine-tuning DL assistants needs the DL policy adapter vip.policies.dl "
                           "(not available yet): it runs a registered DeflectionRegressor in the engine") from None
@@ -349,7 +388,7 @@ def _fit_dl(entry, data, t, cfg):
             loss.backward()
             opt.step()
     module.eval()
-    after = dl.from_module(module, name=f"{entry['policy'].get('name', 'dl')}_{ALIAS}")
+    after = dl.DLPolicy(module, name=f"{entry['policy'].get('name', 'dl')}_{ALIAS}")
     return after, {"loss_before": before, "loss_after": loss_now()}, lambda name: _register_dl(module, name)
 
 
@@ -400,7 +439,7 @@ def finetune(cfg: Mapping) -> dict:
     physics = physics_params(cfg["physics"])
     exp_id = tracking.prepare_store(cfg["tracking"])
     name = registered_name(entry)
-    before_policy = build_policy(dict(entry["policy"]), "assistant")
+    before_policy = build_policy(original_policy_config(entry), "assistant")
     mlflow.end_run()
     with mlflow.start_run(experiment_id=exp_id, run_name=f"finetune {key} ({entry.get('label', key)})",
                           tags={"vip.kind": "finetune", "vip.study": str(study.get("name")), "vip.assistant": key,
@@ -413,6 +452,7 @@ def finetune(cfg: Mapping) -> dict:
         after_policy, figures, register = FITS[kind](entry, data, t, cfg)
         solo_before = fly_solo(before_policy, physics, cfg["evaluate"])
         solo_after = fly_solo(after_policy, physics, cfg["evaluate"])
+        pin_original(entry)
         mv = register(name)
         from mlflow.tracking import MlflowClient
 

@@ -33,11 +33,11 @@ assistants:
   D:
     label: MLP-GMB-0
     kind: dl
-    policy: {name: mlp_gmb_0, _target_: vip.policies.dl.registered, model: "models:/vip-dl-mlp-good_med_bad-w0-mars@quick"}
+    policy: {name: mlp_gmb_0, _target_: vip.policies.dl.dl_policy, model: "models:/vip-dl-mlp-good_med_bad-w0-mars@quick"}
   E:
     label: LSTM-G-0.2
     kind: dl
-    policy: {name: lstm_g_02, _target_: vip.policies.dl.registered, model: "models:/vip-dl-lstm-good-w0.2-mars@quick"}
+    policy: {name: lstm_g_02, _target_: vip.policies.dl.dl_policy, model: "models:/vip-dl-lstm-good-w0.2-mars@quick"}
 
 # Participant → assistants. Session 1 in groups of four per model (the paper); session 2 the next
 # model in the cycle A→B→C→D→E→A, so nobody meets the same model twice (REF gave four people DDPG

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from vip.config import build_policy, physics_params
-from vip.play.protocol import Devices, SessionRunner, build_crash_gate
+from vip.play.protocol import Devices, SessionRunner, build_crash_gate, use_store
 from vip.play.realtime import RealtimeTrial, TrialSpec
 
 
@@ -59,6 +59,7 @@ def free_play(cfg: Mapping, dev: Devices, say: Callable[[str], None] = print) ->
     """`n_trials` trials of `mode` with `assistant` (no study), saved like study trials."""
     from vip.play import store
 
+    use_store(cfg)
     assistant = build_policy(cfg.get("assistant"), "assistant")
     predictor, gate = build_crash_gate(cfg.get("crash_predictor"))
     folder = Path(cfg.get("out_dir", "outputs/human_ai")) / str(cfg.get("participant", "P00")) / "play" / cfg["mode"]

@@ -80,10 +80,11 @@ def assistant_key(study: Mapping, participant: str, which: int) -> str:
 
 def policy_config(study: Mapping, key: str, version: str | None = None) -> dict:
     """The assistant's policy config; for version 'hitl' its fine-tuned version's config."""
+    from vip.finetune import finetuned_policy_config, original_policy_config
+
     entry = study["assistants"][key]
     if version is None:
-        return dict(entry["policy"])
-    from vip.finetune import finetuned_policy_config
+        return original_policy_config(entry)
 
     return finetuned_policy_config(entry, alias=version)
 
@@ -110,6 +111,16 @@ def build_crash_gate(section: Mapping | None):
     if spec.target is None:
         return None, spec.gate
     return build_policy({"_target_": spec.target, **spec.kwargs}, "crash_predictor"), spec.gate
+
+
+def use_store(cfg: Mapping) -> None:
+    """Point MLflow at the configured store (registered assistants load from it)."""
+    if cfg.get("tracking"):
+        import mlflow
+
+        from vip.tracking import absolute_uri
+
+        mlflow.set_tracking_uri(absolute_uri(str(cfg["tracking"]["uri"])))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -164,6 +175,7 @@ class SessionRunner:
         study = self.study
         n_trials = int(study["trials_per_task"])
         seed = session_seed(study, self.participant, self.session)
+        use_store(self.cfg)
         crash_predictor, gate = build_crash_gate(self.cfg.get("crash_predictor"))
         assistants = self._assistants()
         self._write_participant()

@@ -1,0 +1,188 @@
+"""Interactive VIP: rendering, dot coherence, input devices and the real-time lock (headless)."""
+import os
+
+os.environ["SDL_VIDEODRIVER"] = "dummy"
+os.environ["SDL_AUDIODRIVER"] = "dummy"
+
+import math  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pygame  # noqa: E402
+import pytest  # noqa: E402
+
+from vip.play.clock import FakeClock, RealClock  # noqa: E402
+from vip.play.display import ARROW_RGB, Display, DisplayParams, RandomDots  # noqa: E402
+from vip.play.events import ScriptedEvents, axis_event, key_event  # noqa: E402
+from vip.play.input import DeviceInput, PolicyInput  # noqa: E402
+from vip.play.realtime import ACTOR_HUMAN_CUED, RealtimeTrial, TrialSpec  # noqa: E402
+from vip.policies.analytic import PDAssistant, PDPilot  # noqa: E402
+from vip.sim.log import COLUMNS  # noqa: E402
+from vip.sim.physics import PhysicsParams  # noqa: E402
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _pygame():
+    pygame.init()
+    yield
+    pygame.quit()
+
+
+def _count(img: np.ndarray, rgb) -> np.ndarray:
+    return np.all(img == np.array(rgb, dtype=np.uint8), axis=-1)
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_screenshot_shows_dots_and_an_arrow(tmp_path, direction):
+    d = Display(DisplayParams(mode="dots", n_dots=100, coherence_pct=50.0))
+    d.start_trial(0.1, np.random.default_rng(1))
+    d.frame(0.12, direction, 12.3)
+    path = tmp_path / "frame.png"
+    d.screenshot(path)
+    img = np.transpose(pygame.surfarray.array3d(pygame.image.load(str(path))), (1, 0, 2))
+    red = _count(img, ARROW_RGB)
+    assert red.sum() > 800                                   # the arrow: head + shaft
+    xs = np.flatnonzero(red.any(axis=0))
+    assert (xs.min() > 300) if direction > 0 else (xs.max() < 300)
+    black = _count(img, (0, 0, 0))
+    black[:70, :] = False                                    # the "Time left" text line
+    assert black.sum() > 8000                                # 100 discs of radius 10 (overlapping)
+    rows = np.flatnonzero(black.any(axis=1))
+    assert rows.min() >= 330 - 230 - 11 and rows.max() <= 330 + 230 + 11   # inside the dot field
+
+
+def test_no_arrow_without_a_cue_and_pendulum_mode():
+    d = Display(DisplayParams(mode="pendulum"))
+    d.frame(0.2, 0, 5.0)
+    img = d.pixels()
+    assert _count(img, ARROW_RGB).sum() == 0
+    assert _count(img, (0, 0, 0)).sum() > 1500               # base, rod, tip
+
+
+@pytest.mark.parametrize("coherence", [50.0, 20.0, 80.0])
+def test_displayed_dots_have_the_configured_coherence(coherence):
+    """A displayed dot is coherent when it is exactly where the last frame's dot rotated by −Δθ
+    would be; the measured share over 200 frames is within ±5 points of the config."""
+    p = DisplayParams(mode="dots", n_dots=100, coherence_pct=coherence)
+    d = Display(p)
+    d.start_trial(0.0, np.random.default_rng(3))
+    cx, cy = p.size_px / 2, p.field_center_y_px
+    thetas = 0.3 * np.sin(np.linspace(0, 6, 201))
+    d.frame(thetas[0], 0, 30.0)
+    prev = d.last_dots_px.copy()
+    shares = []
+    for th0, th1 in zip(thetas[:-1], thetas[1:]):
+        d.frame(th1, 0, 30.0)
+        now = d.last_dots_px
+        r = -(th1 - th0)
+        c, s = math.cos(r), math.sin(r)
+        rel = prev - [cx, cy]
+        moved = rel @ np.array([[c, -s], [s, c]]) + [cx, cy]
+        dist = np.linalg.norm(now[:, None, :] - moved[None, :, :], axis=-1).min(axis=1)
+        shares.append(100.0 * np.mean(dist < 0.5))
+        prev = now.copy()
+    assert abs(np.mean(shares) - coherence) <= 5.0
+
+
+def test_random_dots_rejects_bad_coherence():
+    with pytest.raises(ValueError):
+        RandomDots(100, 120.0, np.random.default_rng(0))
+
+
+def test_keys_and_joystick_events_with_dead_zone():
+    inp = DeviceInput(axis=0, dead_zone=0.1)
+    pygame.event.clear()
+    inp.handle([axis_event(pygame, 0.05)])
+    assert inp.value() == 0.0                                # inside the dead zone
+    inp.handle([axis_event(pygame, -0.6)])
+    assert inp.value() == pytest.approx(-0.6)
+    inp.handle([axis_event(pygame, 0.9, axis=1)])            # another axis is ignored
+    assert inp.value() == pytest.approx(-0.6)
+    inp.handle([key_event(pygame, True, "right")])
+    assert inp.value() == 1.0                                # a held key wins over the stick
+    inp.handle([key_event(pygame, True, "left")])
+    assert inp.value() == 0.0                                # both keys cancel
+    inp.handle([key_event(pygame, False, "right")])
+    assert inp.value() == -1.0
+
+
+def _script(t0, t1):
+    """Right key during [0.5, 1.0) s, joystick at +0.4 during [1.5, 2) s, else released."""
+    out = []
+    for t, ev in ((0.5, key_event(pygame, True, "right")), (1.0, key_event(pygame, False, "right")),
+                  (1.5, axis_event(pygame, 0.4)), (2.0, axis_event(pygame, 0.0))):
+        if t0 < t <= t1 or (t0 == t1 == 0 and t == 0):
+            out.append(ev)
+    return out
+
+
+def test_scripted_events_reach_the_logged_pilot_action():
+    pygame.event.clear()
+    clock = FakeClock()
+    trial = RealtimeTrial(PhysicsParams(crash_angle_deg=89.0), TrialSpec(mode="solo", duration_s=2.5, prompts=False),
+                          DeviceInput(), clock, ScriptedEvents(_script), display=None)
+    r = trial.run()
+    f = r.log.to_frame()
+    assert tuple(f.columns) == COLUMNS and len(f) == 500
+    t = f["t_s"].to_numpy()
+    pa = f["pilot_action"].to_numpy()
+    assert np.all(pa[(t > 0.55) & (t < 0.95)] == 1.0)
+    assert np.allclose(pa[(t > 1.55) & (t < 1.95)], 0.4)
+    assert np.all(pa[(t > 1.05) & (t < 1.45)] == 0.0)
+    assert np.array_equal(f["d"].to_numpy(), np.clip(pa, -1, 1))
+
+
+def test_realtime_lock_over_a_30_s_trial_on_a_simulated_clock():
+    """6000 steps in 30 s of (simulated) clock time ± 1 %, also with slow, jittery frames."""
+    clock = FakeClock(overshoot_s=0.03, seed=2)              # frames up to 30 ms late
+    trial = RealtimeTrial(PhysicsParams(), TrialSpec(mode="assisted", duration_s=30.0, prompts=False, fps=60),
+                          PolicyInput(PDPilot()), clock, ScriptedEvents(None), display=None, assistant=PDAssistant())
+    t0 = clock.now()
+    r = trial.run()
+    wall = clock.now() - t0
+    assert r.meta["n_steps"] == 6000 and r.log.n_steps == 6000
+    assert abs(6000 - 200.0 * wall) <= 60
+    assert abs(r.meta["wall_s"] - 30.0) <= 0.3
+    assert r.meta["slip_s"] == 0.0
+    assert r.meta["max_lag_steps"] < 1.0 + 1e-9              # never more than one step behind the clock
+    assert r.meta["max_steps_per_frame_used"] > 200 / 60     # slow frames were caught up
+    assert (r.log.actor == ACTOR_HUMAN_CUED).any()
+
+
+def test_realtime_lock_on_the_real_clock_for_one_second():
+    clock = RealClock()
+    trial = RealtimeTrial(PhysicsParams(), TrialSpec(mode="solo", duration_s=1.0, prompts=False, fps=60),
+                          PolicyInput(PDPilot()), clock, ScriptedEvents(None), display=Display(DisplayParams()))
+    t0 = clock.now()
+    r = trial.run()
+    wall = clock.now() - t0
+    assert r.meta["n_steps"] == 200
+    assert abs(wall - 1.0) < 0.1                             # one frame plus scheduling on a shared machine
+    assert r.meta["frames"] >= 30
+
+
+def test_catch_trial_shows_random_arrows_regardless_of_the_trigger():
+    trial = RealtimeTrial(PhysicsParams(), TrialSpec(mode="assisted", duration_s=5.0, prompts=False, catch=True),
+                          PolicyInput(PDPilot()), FakeClock(), ScriptedEvents(None), assistant=PDAssistant())
+    r = trial.run()
+    cues = r.cues
+    assert cues["catch"].mean() == pytest.approx(0.5, abs=0.1)
+    both = cues.loc[cues["catch"], "arrow"]
+    assert (both == 1).mean() == pytest.approx(0.5, abs=0.15)
+    untriggered = ~r.log.triggered[0]
+    assert (cues["arrow"].to_numpy()[untriggered & cues["catch"].to_numpy()] != 0).all()
+
+
+def test_coaching_stores_disagreements_with_the_model_window():
+    person = PDAssistant(kp=-0.3, kd=-0.12)                  # always pushes the opposite way
+    trial = RealtimeTrial(PhysicsParams(), TrialSpec(mode="coaching", duration_s=3.0, prompts=False),
+                          PolicyInput(person, dead_zone=0.01), FakeClock(), ScriptedEvents(None),
+                          assistant=PDAssistant())
+    r = trial.run()
+    dis = r.disagreements
+    assert r.meta["disagreements"] == len(dis["model_action"]) > 50
+    assert dis["window"].shape == (len(dis["model_action"]), 1, 4)
+    assert np.all(np.sign(dis["human_action"]) != np.sign(dis["model_action"]))
+    f = r.log.to_frame()
+    flagged = f[f["triggered"]]
+    assert np.allclose(flagged["d"], -flagged["pilot_action"])   # person's direction, model's magnitude
+    assert np.allclose(f.loc[~f["triggered"], "d"], f.loc[~f["triggered"], "pilot_action"])
