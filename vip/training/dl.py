@@ -121,6 +121,10 @@ def validate(cfg) -> None:
         v = budgets[profile].get(key)
         if not (isinstance(v, int) and not isinstance(v, bool) and v >= (0 if key == "patience" else 1)):
             raise ConfigError(f"model.budget.{profile}.{key}={v!r} is invalid: expected a whole number ≥ 1")
+    mt = budgets[profile].get("max_trials_per_person")
+    if mt is not None and not (isinstance(mt, int) and mt >= 3):
+        raise ConfigError(f"model.budget.{profile}.max_trials_per_person={mt!r} is invalid: "
+                          "expected null or a whole number ≥ 3 (train, validation and test trials)")
     src = (c.get("data") or {}).get(m.get("source"))
     if not isinstance(src, dict) or "path" not in src:
         raise ConfigError(f"data.{m.get('source')}.path is missing: expected the {m.get('source')} data file")
@@ -247,6 +251,7 @@ def trainer(cfg) -> dict:
     frame = load_source(c["data"], m["source"])
     spec = dd.DatasetSpec(window_s=float(m["window_s"]), future_s=float(m["future_s"]), subset=m["subset"],
                           people_per_group=m.get("people_per_group"),
+                          max_trials_per_person=budget.get("max_trials_per_person"),
                           validation_fraction=float(m.get("validation_fraction", 0.1)),
                           test_fraction=float(m.get("test_fraction", 0.1)), pad=str(m.get("pad", "edge")))
     rate = float(c["data"][m["source"]].get("rate_hz") or 0) or None

@@ -64,9 +64,35 @@ def sample_rate_of(frame: pd.DataFrame) -> float:
 
 
 def _trial_codes(frame: pd.DataFrame) -> np.ndarray:
-    """One integer per (subject, day, trial), in order of first appearance."""
-    cols = [c for c in TRIAL_KEYS if c in frame.columns]
-    return frame.groupby(cols, sort=False, observed=True).ngroup().to_numpy()
+    """One integer per contiguous run of rows of one (subject, day, trial), from 0 (the loaders
+    and `make_splits` keep each trial's rows together, so a run is a trial)."""
+    n = len(frame)
+    change = np.zeros(n, dtype=bool)
+    if n:
+        change[0] = True
+    for col in TRIAL_KEYS:
+        if col not in frame.columns:
+            continue
+        v = frame[col]
+        v = v.cat.codes.to_numpy() if isinstance(v.dtype, pd.CategoricalDtype) else v.to_numpy()
+        change[1:] |= v[1:] != v[:-1]
+    return np.cumsum(change) - 1
+
+
+def trial_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """(subject, day, trial) of each run of `_trial_codes`, indexed by run code."""
+    codes = _trial_codes(frame)
+    first = np.flatnonzero(np.r_[True, codes[1:] != codes[:-1]]) if codes.size else np.zeros(0, int)
+    t = frame.iloc[first][list(TRIAL_KEYS)].reset_index(drop=True)
+    t["subject"] = t["subject"].astype(str)
+    return t
+
+
+def contiguous_trials(frame: pd.DataFrame) -> pd.DataFrame:
+    """The frame with each trial's rows together (sorted only if they are not already)."""
+    if trial_table(frame).duplicated().any():
+        return frame.sort_values(list(TRIAL_KEYS) + ["t_s"], kind="stable")
+    return frame
 
 
 def select_subset(frame: pd.DataFrame, subset: str, people_per_group: int | None = None) -> pd.DataFrame:
@@ -77,8 +103,7 @@ def select_subset(frame: pd.DataFrame, subset: str, people_per_group: int | None
     if "proficiency" not in frame.columns:
         raise ValueError("the frame has no 'proficiency' column: load it with its proficiency file")
     levels = SUBSETS[subset]
-    prof = frame["proficiency"].astype(str)
-    keep = prof.isin(levels).to_numpy().copy()
+    keep = frame["proficiency"].isin(levels).to_numpy().copy()
     if people_per_group is not None:
         people = (frame.loc[keep, ["subject", "proficiency"]].astype(str)
                   .drop_duplicates("subject", keep="first"))
@@ -98,11 +123,10 @@ def split_trials(frame: pd.DataFrame, validation_fraction: float = 0.1, test_fra
     in sorted order); the first round(test·n) are test, the next round(validation·n) validation
     (each at least 1 when the participant has ≥ 3 trials), the rest train. If a split is still
     empty (participants with 1–2 trials), one whole training trial is moved into it."""
-    trials = frame[list(TRIAL_KEYS)].drop_duplicates()
+    trials = trial_table(frame).drop_duplicates()
     out: dict[str, set[tuple]] = {s: set() for s in SPLITS}
-    for k, (subject, group) in enumerate(sorted(trials.groupby("subject", observed=True), key=lambda g: str(g[0]))):
-        keys = sorted(tuple(int(v) if i else str(v) for i, v in enumerate(row))
-                      for row in group.itertuples(index=False, name=None))
+    for k, (subject, group) in enumerate(sorted(trials.groupby("subject"), key=lambda g: str(g[0]))):
+        keys = sorted((str(s), int(d), int(t)) for s, d, t in group.itertuples(index=False, name=None))
         n = len(keys)
         rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(k,)))
         order = rng.permutation(n)
@@ -205,8 +229,17 @@ def build_windows(frame: pd.DataFrame, n_steps: int, n_future: int = 1, pad: str
 
 def trial_index(frame: pd.DataFrame) -> list[tuple]:
     """(subject, day, trial) of each trial code returned by `build_windows`."""
-    keys = frame[list(TRIAL_KEYS)].drop_duplicates()
-    return [(str(s), int(d), int(t)) for s, d, t in keys.itertuples(index=False, name=None)]
+    return [(s, int(d), int(t)) for s, d, t in trial_table(frame).itertuples(index=False, name=None)]
+
+
+def first_trials(frame: pd.DataFrame, per_person: int | None) -> pd.DataFrame:
+    """Only each person's first `per_person` trials (by day, trial): the quick profile's cut."""
+    if per_person is None:
+        return frame
+    t = trial_table(frame)
+    t["rank"] = t.sort_values(["day", "trial"]).groupby("subject").cumcount()
+    keep_run = (t["rank"] < int(per_person)).to_numpy()
+    return frame.loc[keep_run[_trial_codes(frame)]]
 
 
 @dataclass
@@ -217,6 +250,7 @@ class DatasetSpec:
     future_s: float = 0.0
     subset: str = "good"
     people_per_group: int | None = None
+    max_trials_per_person: int | None = None
     validation_fraction: float = 0.1
     test_fraction: float = 0.1
     pad: str = "edge"
@@ -226,8 +260,8 @@ def make_splits(frame: pd.DataFrame, spec: DatasetSpec, seed: int = 0,
                 sample_rate_hz: float | None = None) -> tuple[dict[str, Windows], float]:
     """Subset → windows → trial split. Returns ({split: Windows}, sample_rate_hz)."""
     rate = sample_rate_hz or sample_rate_of(frame)
-    sub = select_subset(frame, spec.subset, spec.people_per_group)
-    sub = sub.sort_values(list(TRIAL_KEYS) + ["t_s"], kind="stable")
+    sub = contiguous_trials(select_subset(frame, spec.subset, spec.people_per_group))
+    sub = first_trials(sub, spec.max_trials_per_person)
     n_steps = window_samples(spec.window_s, rate)
     n_future = future_samples(spec.future_s, rate)
     win, codes = build_windows(sub, n_steps, n_future, spec.pad)

@@ -1,0 +1,8 @@
+# The Bad VIP digital twin: the selected Bad architecture retrained on VIP data of 3 Bad people (200 Hz)
+# by `python -m vip.select_pilots`.
+# Resolves through the registry alias bad_vip of the role model vip-twin-bad-vip, whose version
+# points at the chosen network (the same alias is set on that network's own registered name).
+name: bad_vip
+_target_: vip.policies.dl.dl_policy
+model: models:/vip-twin-bad-vip@bad_vip
+train_command: python -m vip.select_pilots   # named in the error when the twin is missing

@@ -1,0 +1,8 @@
+# The Medium MARS digital twin: the zoo model trained on MARS Medium data that `python -m vip.select_pilots` picked
+# (k-means on solo-flight features; paper: GRU-M-0.3f0.1).
+# Resolves through the registry alias med_mars of the role model vip-twin-med-mars, whose version
+# points at the chosen network (the same alias is set on that network's own registered name).
+name: med_mars
+_target_: vip.policies.dl.dl_policy
+model: models:/vip-twin-med-mars@med_mars
+train_command: python -m vip.select_pilots   # named in the error when the twin is missing

@@ -1,0 +1,8 @@
+# The Medium VIP digital twin: the selected Medium architecture retrained on VIP data of 3 Medium people (200 Hz)
+# by `python -m vip.select_pilots`.
+# Resolves through the registry alias med_vip of the role model vip-twin-med-vip, whose version
+# points at the chosen network (the same alias is set on that network's own registered name).
+name: med_vip
+_target_: vip.policies.dl.dl_policy
+model: models:/vip-twin-med-vip@med_vip
+train_command: python -m vip.select_pilots   # named in the error when the twin is missing
