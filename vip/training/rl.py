@@ -181,19 +181,16 @@ def make_venv(m: Mapping, physics: Mapping | None, curves: EpisodeCurves, seed: 
     return make_vec_env(factory, n_envs=int(n_envs or env.get("n_envs", 1)), seed=seed)
 
 
-class _FlushCallback:
-    """SB3 callback factory: flush the curves every few episodes while `learn` runs."""
+def flush_callback(curves: EpisodeCurves):
+    """An SB3 callback that flushes the curves every few episodes while `learn` runs."""
+    from stable_baselines3.common.callbacks import BaseCallback
 
-    @staticmethod
-    def make(curves: EpisodeCurves):
-        from stable_baselines3.common.callbacks import BaseCallback
+    class _Flush(BaseCallback):
+        def _on_step(self) -> bool:
+            curves.flush()
+            return True
 
-        class _Flush(BaseCallback):
-            def _on_step(self) -> bool:
-                curves.flush()
-                return True
-
-        return _Flush()
+    return _Flush()
 
 
 def _new_model(m: Mapping, venv, seed: int):
@@ -258,8 +255,7 @@ def _train_rl(m, c, curves, seed):
     venv = make_venv(m, c.get("physics"), curves, seed)
     model = _new_model(m, venv, seed)
     steps = _budget(m, c["profile"])["timesteps"]
-    model.learn(total_timesteps=steps, callback=_FlushCallback.make(curves),
-                log_interval=m["curves"].get("sb3_log_interval", 1_000_000_000))
+    model.learn(total_timesteps=steps, callback=flush_callback(curves))
     return model, {"timesteps": float(model.num_timesteps)}
 
 
@@ -267,7 +263,9 @@ def _train_bc(m, c, curves, seed):
     import torch
 
     b, bc = _budget(m, c["profile"]), m["bc"]
+    t0 = time.perf_counter()
     obs, act = bc_dataset(expert_rows(c["data"], m["experts"]), int(m["experts"]["phase"]))
+    load_minutes = (time.perf_counter() - t0) / 60.0
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(obs))
     if b.get("max_transitions"):
@@ -317,7 +315,7 @@ def _train_bc(m, c, curves, seed):
         model.actor_target.load_state_dict(actor.state_dict())
     actor.set_training_mode(False)
     return model, {"epochs": float(b["epochs"]), "bc_transitions": float(len(tr)), "bc_updates": float(updates),
-                   "bc_test_mse": test_mse, "timesteps": 0.0}
+                   "bc_test_mse": test_mse, "timesteps": 0.0, "expert_load_minutes": load_minutes}
 
 
 def _train_airl(m, c, curves, seed):
@@ -327,7 +325,9 @@ def _train_airl(m, c, curves, seed):
     from imitation.util.networks import RunningNorm
 
     a = m["airl"]
+    t0 = time.perf_counter()
     demos = airl_transitions(expert_rows(c["data"], m["experts"]), int(m["experts"]["phase"]))
+    load_minutes = (time.perf_counter() - t0) / 60.0
     venv = make_venv(m, c.get("physics"), curves, seed)
     gen = _new_model(m, venv, seed)
     net_kwargs = dict(a.get("reward_net") or {})
@@ -346,7 +346,8 @@ def _train_airl(m, c, curves, seed):
                        disc_opt_kwargs=a.get("disc_opt_kwargs"), log_dir=tmp,
                        custom_logger=imit_logger.configure(folder=tmp, format_strs=[]))
         trainer.train(total_timesteps=steps, callback=lambda _round: curves.flush())
-    return gen, {"timesteps": float(gen.num_timesteps), "demo_transitions": float(len(demos))}
+    return gen, {"timesteps": float(gen.num_timesteps), "demo_transitions": float(len(demos)),
+                 "expert_load_minutes": load_minutes}
 
 
 RECIPES = {"sac": _train_rl, "ddpg": _train_rl, "sac_bc": _train_bc, "ddpg_bc": _train_bc, "sac_airl": _train_airl}

@@ -49,8 +49,8 @@ budget:
     epochs: 2
     max_transitions: 60000     # a random subset of the expert rows
   paper:
-    epochs: 10                 # REF: 100 epochs (StepLR 0.7 has shrunk the step 35 000× by epoch 30)
-    max_transitions: null      # all of them
+    epochs: 10                 # REF: 100 (StepLR 0.7 has shrunk the step 35 000× by epoch 30)
+    max_transitions: 500000    # REF: all 757 k rows of its 4 experts; null = all (1.8 M synthetic)
 evaluate:                      # after training: the policy flies solo in the engine
   n_trials: 10
   duration_s: 30.0
