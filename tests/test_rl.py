@@ -139,6 +139,7 @@ def test_rl_zoo_experiment_sweeps_the_five(store):
         models = str(cfg.hydra.sweeper.params.model).split(",")
         assert models == [f"rl/{k}" for k in KINDS]
         for m in models:
-            job = compose("train", overrides=["experiment=rl_zoo", f"model={m}", *store["overrides"]])
+            job = compose("train", overrides=["experiment=rl_zoo", f"model={m}", *store["overrides"]],
+                          return_hydra_config=True)  # as the command line's preflight composes it
             validate_train(job)
             assert job.model.registered_name == f"vip-rl-{m[3:]}"

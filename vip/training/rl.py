@@ -36,9 +36,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
 
-from vip.config import ConfigError
+from vip.config import ConfigError, to_container
 
 ALGOS = {  # kind → SB3 algorithm that holds the result
     "sac": "sac", "ddpg": "ddpg", "sac_bc": "sac", "ddpg_bc": "ddpg", "sac_airl": "sac",
@@ -53,8 +52,8 @@ GENERATE_DATA = "python -m vip.data.generate size=quick"
 # Configuration
 
 def _model(cfg) -> dict:
-    c = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else dict(cfg)
-    return c
+    """The resolved run config as plain data, without the `hydra` node."""
+    return to_container(cfg)
 
 
 def validate(cfg) -> None:
