@@ -38,6 +38,7 @@ PAPER = pd.DataFrame(
 ORDERED = ("crashes", "pct_destab", "rms_omega_deg_s")
 TOLERANCE = 0.35
 THETA_BINS_DEG = np.arange(0.0, 65.0, 5.0)
+IDLE_ABS_D = 0.02  # MARS-Analysis-Code Joystick_Control.m: |joystick| < 0.02 is "no deflection"
 
 
 def solo_logs(physics_params, seed: int = 0, n_trials: int = 3, duration_s: float = 30.0,
@@ -72,12 +73,14 @@ def group_table(logs: dict[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame({g: per_person(f)[list(PAPER.columns)].mean() for g, f in logs.items()}).T
 
 
-def deflection_probabilities(frame: pd.DataFrame, bins_deg=THETA_BINS_DEG) -> pd.DataFrame:
-    """P(destabilizing) and P(corrective) among non-zero deflections, per |θ| bin (paper Fig. 3).
+def deflection_probabilities(frame: pd.DataFrame, bins_deg=THETA_BINS_DEG,
+                             min_abs_d: float = IDLE_ABS_D) -> pd.DataFrame:
+    """P(destabilizing) and P(corrective) among discrete commands, per |θ| bin (paper Fig. 3).
 
-    corrective: sign(d) = −sign(θ) (pushes back towards upright)."""
+    A command is a deflection with |d| ≥ min_abs_d (MARS analysis code counts |joystick| < 0.02
+    as idle); corrective: sign(d) = −sign(θ) (pushes back towards upright)."""
     theta, omega, d = (frame[c].to_numpy(float) for c in ("theta_deg", "omega_deg_s", "d"))
-    moving = d != 0
+    moving = np.abs(d) >= min_abs_d
     destab = metrics.destabilizing(theta, omega, d)
     corrective = moving & (np.sign(d) == -np.sign(theta))
     which = np.digitize(np.abs(theta), bins_deg) - 1
@@ -120,7 +123,7 @@ def plot_probabilities(probs: dict[str, pd.DataFrame], path: Path) -> Path:
         ax.plot(x, p["p_destab"], "-o", color=colours.get(g), label=f"{g}: destabilizing", markersize=3)
         ax.plot(x, p["p_corrective"], "--s", color=colours.get(g), label=f"{g}: corrective", markersize=3)
     ax.set_xlabel("|θ| (deg)")
-    ax.set_ylabel("probability among non-zero deflections")
+    ax.set_ylabel(f"probability among commands (|d| ≥ {IDLE_ABS_D})")
     ax.set_ylim(0, 1)
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("Destabilizing vs corrective deflections (pyvip, solo)")
@@ -171,7 +174,7 @@ def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = 
         _md_table(side.T, "{:.1f}"),
         "## Checks\n\n" + "\n".join(f"- [{'x' if v else ' '}] {k}" for k, v in result.items()),
         "## MARS physics (k_g 600 °/s²), same people, 3 × 100 s each\n\n" + _md_table(mars_table),
-        "## P(destabilizing) and P(corrective) vs |θ| (among non-zero deflections)\n\n" + "\n\n".join(prob_lines),
+        f"## P(destabilizing) and P(corrective) vs |θ| (among commands, |d| ≥ {IDLE_ABS_D})\n\n" + "\n\n".join(prob_lines),
         "## Figures\n\n" + "\n".join(f"![{f.stem}](population/{f.name})" for f in figures),
     ]) + "\n"
     md = out / "population.md"

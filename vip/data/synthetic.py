@@ -25,7 +25,10 @@ The model, per pilot update (rate `sample_rate_hz`, step dt = 1/rate), for each 
    probability confusion·exp(−|ω_s(t−τ)|/confusion_speed_deg_s) a pulse goes the wrong way
    (the source of most destabilizing deflections near upright; it fades at large |θ|, where
    the motion is fast, so P(destabilizing) falls with |θ| as in the paper's Fig. 3).
-   Between pulses the hand rests with a small tremor N(0, tremor). Saturation ±saturation.
+   Between pulses the hand rests: clip(feedthrough_s·ω, ±0.05) + N(0, tremor). The first term is
+   biodynamic feedthrough (the rolling body drags the hand, and so the stick, along with the
+   motion: a small deflection in the direction of ω, i.e. destabilizing whenever θ and ω share
+   a sign); the second a small tremor. Saturation ±saturation.
 
 Per-person parameters are drawn around the group means of `GROUPS` (each parameter: a
 log-normal spread `spread` around its mean, seeded by (population seed, group, person)); the
@@ -52,6 +55,7 @@ from vip.policies.base import OMEGA, THETA, window_samples
 GROUP_NAMES = ("good", "medium", "bad")
 LEVEL_OF_GROUP = {"good": "Good", "medium": "Medium", "bad": "Bad"}
 NOISE_BLOCK = 256
+FEEDTHROUGH_MAX = 0.05  # a braced hand: the motion drags the stick by at most this much
 N_NOISE = 7  # sensor, drift, amplitude, pulse length, motor, tremor, direction confusion
 
 
@@ -80,13 +84,23 @@ class PersonParams:
     saturation: float = 1.0
     confusion: float = 0.05
     confusion_speed_deg_s: float = 30.0
+    feedthrough_s: float = 0.0
 
 
 # Group means (the generator's "true" proficiency classes). Tuned in the pyvip physics.
 GROUPS: dict[str, PersonParams] = {
-    "good": PersonParams(),
-    "medium": PersonParams(),
-    "bad": PersonParams(),
+    "good": PersonParams(
+        delay_s=0.219, vel_noise_deg_s=5.74, drift_deg_sqrt_s=5.54, anchor_s=2.50, predict_frac=0.561,
+        efference_gain=0.614, kp=1.071, kd=0.321, dead_zone=0.038, refractory_s=0.123, pulse_s=0.135,
+        amp_noise=0.114, tremor=0.026, confusion=0.222, confusion_speed_deg_s=25.7, feedthrough_s=0.028),
+    "medium": PersonParams(
+        delay_s=0.237, vel_noise_deg_s=7.42, drift_deg_sqrt_s=6.03, anchor_s=1.79, predict_frac=0.646,
+        efference_gain=0.627, kp=1.577, kd=0.460, dead_zone=0.120, refractory_s=0.122, pulse_s=0.108,
+        amp_noise=0.244, tremor=0.014, confusion=0.316, confusion_speed_deg_s=26.2, feedthrough_s=0.071),
+    "bad": PersonParams(
+        delay_s=0.256, vel_noise_deg_s=4.47, drift_deg_sqrt_s=3.5, anchor_s=0.845, predict_frac=1.143,
+        efference_gain=0.862, kp=1.298, kd=0.400, dead_zone=0.052, refractory_s=0.258, pulse_s=0.203,
+        amp_noise=0.170, tremor=0.007, confusion=0.050, confusion_speed_deg_s=57.2, feedthrough_s=0.080),
 }
 SPREAD = 0.15  # log-normal SD of every per-person parameter around its group mean
 # Parameters that are not spread (beliefs about the device, the saturation).
@@ -228,7 +242,9 @@ class SyntheticHuman:
                                          * self.sample_rate_hz)).astype(int)
         left = np.where(start, n_pulse, left)
         pulsing = left > 0
-        d = np.where(pulsing, amp + p["motor_noise"] * z[:, 4], p["tremor"] * z[:, 5])
+        drag = np.clip(p["feedthrough_s"] * omega, -FEEDTHROUGH_MAX, FEEDTHROUGH_MAX)
+        rest = drag + p["tremor"] * z[:, 5]
+        d = np.where(pulsing, amp + p["motor_noise"] * z[:, 4], rest)
         d = np.clip(d, -p["saturation"], p["saturation"])
         self.pulse_amp[rows] = amp
         self.pulse_left[rows] = np.where(pulsing, left - 1, 0)
