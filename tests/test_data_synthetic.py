@@ -46,14 +46,14 @@ def test_rows_are_independent_of_batch_composition():
     np.testing.assert_array_equal(pop.d[2], solo.d[0])
 
 
-def test_pulses_are_intermittent_and_saturated():
+def test_pulses_are_held_and_saturated():
+    """Commands are pulses held for several updates (steps at onsets), never beyond ±1."""
     log = run(synthetic.human_pilot("good"), duration_s=10.0)
-    d = log.d
+    d = log.d[:, ::4]  # the pilot's 50-Hz updates
     assert np.abs(d).max() <= 1.0
-    # most of the time the hand rests (tremor only), and pulses are much larger than the tremor
-    rest = np.abs(d) < 0.05
-    assert 0.2 < rest.mean() < 0.95
-    assert np.abs(d[~rest]).mean() > 0.1
+    jumps = np.abs(np.diff(d, axis=1)) > 0.1
+    assert 0.02 < jumps.mean() < 0.4
+    assert np.abs(d).mean() > 0.05
 
 
 def test_state_is_reset_on_crash():
