@@ -12,7 +12,8 @@ Steps (all numbers from conf/model/crash/gru.yaml and the chosen profile's budge
    PrecisionAtRecall: the best precision among thresholds reaching that recall), precision,
    recall and false-positive rate at the gate threshold (strict >), Brier score; ROC curve and
    reliability plot as artifacts.
-5. Crash prevention (Wang et al.): every held-out crash, with the predictor evaluated on every
+5. Crash prevention (Wang et al.): every held-out crash (or a seeded sample of
+   `max_prevention_crashes`), with the predictor evaluated on every
    50-Hz sample of the last `horizon_s` before it; a crash is "preceded by an alarm at least L
    before" if some window ending between horizon_s and L before the crash has p > threshold.
    Crashes whose segment is shorter than one window count as not preceded.
@@ -168,10 +169,16 @@ def classification_metrics(y: np.ndarray, p: np.ndarray, threshold: float, recal
 
 
 def crash_prevention(model: CrashGRU, segs: list[cd.Segment], test_people: set[str], spec: cd.WindowSpec,
-                     threshold: float, leads_s) -> dict:
-    """Share of held-out crashes preceded by an alarm at least L before (see module docstring)."""
-    held = [s for s in segs if s.subject in test_people]
-    n_crashes = sum(s.crash_t_s is not None for s in held)
+                     threshold: float, leads_s, max_crashes: int | None = None, seed: int = 0) -> dict:
+    """Share of held-out crashes preceded by an alarm at least L before (see module docstring).
+
+    max_crashes: analyse a seeded random sample of that many held-out crashes (the full synthetic
+    MARS population has ~10⁴ held-out crashes × 40 windows each)."""
+    held = [s for s in segs if s.subject in test_people and s.crash_t_s is not None]
+    if max_crashes is not None and len(held) > max_crashes:
+        pick = np.random.default_rng(seed).choice(len(held), max_crashes, replace=False)
+        held = [held[i] for i in np.sort(pick)]
+    n_crashes = len(held)
     near = cd.build_windows(held, spec, step_samples=1, only_near_crash=True)
     out = {"n_crashes": n_crashes,
            "n_crashes_without_window": n_crashes - len(np.unique(near.crash_id))}
@@ -338,7 +345,8 @@ def trainer(cfg) -> dict:
     y = test_eval.label.astype(int)
     metrics = classification_metrics(y, p, m["threshold"], m["recalls"])
     test_people = {s for s, r in roles.items() if r == "test"}
-    metrics.update(crash_prevention(model, segs, test_people, spec, m["threshold"], m["prevention_leads_s"]))
+    metrics.update(crash_prevention(model, segs, test_people, spec, m["threshold"], m["prevention_leads_s"],
+                                    budget.get("max_prevention_crashes"), seed))
     metrics.update({
         "n_people_train": sum(r == "train" for r in roles.values()),
         "n_people_val": sum(r == "val" for r in roles.values()),

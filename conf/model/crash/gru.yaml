@@ -52,10 +52,12 @@ profiles:
     max_minutes: 1.2
     max_val_windows: 4000
     max_test_windows: 20000
+    max_prevention_crashes: 500  # held-out crashes analysed for prevention (seeded sample)
   paper:
     windows_per_epoch: 40000
     max_epochs: 60
     patience: 6
     max_minutes: 7.0
     max_val_windows: 12000
-    max_test_windows: null
+    max_test_windows: 50000
+    max_prevention_crashes: 1500
