@@ -115,7 +115,7 @@ def test_train_entry_point_end_to_end(store):
 
 
 def test_missing_model_fails_at_once_with_the_train_command(store):
-    with pytest.raises(ModelNotRegistered, match=r"python -m vip\.train model=rl/sac_airl"):
+    with pytest.raises(ModelNotRegistered, match=r"python -m vip\.train model=rl/sac_airl profile=paper$"):
         assistant(store, "sac_airl", "assistant.model=models:/vip-rl-sac_airl@paper")
 
 

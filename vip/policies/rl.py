@@ -143,8 +143,11 @@ def load_registered_actor(model: str, train_command_: str | None = None) -> SB3A
     """The actor of a registered RL model (`models:/name@alias`, `models:/name/3` or a name)."""
     from vip.registry import parse, resolve
 
-    name = parse(model)[0]
-    mv = resolve(model, train_command_ or train_command(name))
+    name, alias, _ = parse(model)
+    command = train_command_ or train_command(name)
+    if alias in ("quick", "paper") and "profile=" not in command:  # the trainer aliases by profile
+        command += f" profile={alias}"
+    mv = resolve(model, command)
     return _registered_actor(mv.name, str(mv.version), mlflow.get_tracking_uri())
 
 
