@@ -38,7 +38,7 @@ def hand_made_trial(subject="aa_P1", censored_tail=150) -> pd.DataFrame:
 
 
 def test_labels_on_a_hand_made_trial():
-    spec = cd.WindowSpec(window_s=1.0, horizon_s=0.8, step_s=0.2, sample_rate_hz=50.0)
+    spec = cd.WindowSpec(window_s=1.0, horizon_s=0.8, step_s=0.2, sample_rate_hz=50.0, pad_start=False)
     segs = cd.segments(hand_made_trial())
     assert [s.crash_t_s for s in segs] == [pytest.approx(210 * DT), None]
     ws = cd.build_windows(segs, spec)
@@ -53,15 +53,29 @@ def test_labels_on_a_hand_made_trial():
     second = ~first
     assert second.sum() == 7 and ws.label[second].sum() == 0
     # With censored=negative (Wang et al.) every window of that segment is kept as a negative.
-    ws_neg = cd.build_windows(segs, cd.WindowSpec(censored="negative"))
+    ws_neg = cd.build_windows(segs, cd.WindowSpec(censored="negative", pad_start=False))
     assert (ws_neg.crash_id == -1).sum() == 11 and ws_neg.label.sum() == 4
+
+
+def test_start_padding_matches_the_engines_reset_fill():
+    segs = cd.segments(hand_made_trial())
+    ws = cd.build_windows(segs, cd.WindowSpec(pad_start=True))
+    first = ws.crash_id == 0
+    # Newest samples at rows 0, 10, …, 190 of the 200-row segment; positive iff (200 − e)·0.02 ≤ 0.8.
+    assert first.sum() == 20 and ws.label[first].tolist() == [0.0] * 16 + [1.0] * 4
+    assert (~first).sum() == 12 and ws.label[~first].sum() == 0  # e ≤ 110 in the censored segment
+    x = ws.gather()
+    theta0 = segs[0].features[0, 1]
+    np.testing.assert_allclose(x[0, :, 1], theta0, rtol=1e-6)       # all reset state θ₀ …
+    assert np.all(x[0, :-1, [0, 2, 3]] == 0)                         # … with ω = d = flag = 0
+    np.testing.assert_allclose(x[0, -1], segs[0].features[0], rtol=1e-6)  # newest = first real row
 
 
 def test_windows_never_straddle_a_crash_or_reset():
     frame = pd.concat([hand_made_trial("aa_P1"), hand_made_trial("bb_P2", censored_tail=77)])
     segs = cd.segments(frame)
     for step in (None, 1):
-        ws = cd.build_windows(segs, cd.WindowSpec(), step_samples=step)
+        ws = cd.build_windows(segs, cd.WindowSpec(pad_start=False), step_samples=step)
         x = ws.gather()
         assert x.shape == (len(ws), 50, 4)
         assert np.abs(x[..., 1]).max() < SENTINEL - 1  # no reset/crash row inside a window
@@ -204,7 +218,7 @@ def test_tiny_training_run_end_to_end(tmp_path, store):
     path = loaders.write(frame, tmp_path / "data_all.csv", "mars")
     model_cfg = OmegaConf.load("conf/model/crash/gru.yaml")
     model_cfg.profiles.quick = {"windows_per_epoch": 512, "max_epochs": 2, "patience": 1, "max_minutes": 0.5,
-                                "max_val_windows": 300, "max_test_windows": 600}
+                                "max_val_windows": 300, "max_test_windows": 600, "max_prevention_crashes": 20}
     model_cfg.optim.batch_size = 128
     cfg = OmegaConf.create({"model": model_cfg, "profile": "quick", "seed": 0,
                             "data": {"mars": {"path": str(path)}}})

@@ -16,6 +16,12 @@ Rules, per trial (rows in file order):
 * Censoring: a window of a segment that ends *without* a crash (trial end, or a reset for another
   reason) whose horizon reaches past the segment's last row has an unknown label. `censored:
   drop` (default) leaves it out; `negative` labels it 0 as Wang et al. do.
+* Start padding (`pad_start`, default on): after a trial start or a reset the engine fills the
+  predictor's window with the reset state (θ₀, ω = 0, d = 0), and reset angles (7°–14°) often
+  lie inside the gate's 12°–15° band, so exactly those windows get evaluated. Each segment is
+  therefore also windowed from its first sample on, the missing past filled with its first row
+  (ω, d and the flag set to 0), as the engine does; without it the first window of a segment
+  ends W−1 samples in.
 * The destabilizing flag is the paper's definition on each row's own (θ, ω, d):
   `vip.sim.physics.is_destabilizing`.
 * Data at another rate (200-Hz VIP files) are decimated by the whole factor to the model's rate.
@@ -49,6 +55,7 @@ class WindowSpec:
     step_s: float = 0.2
     sample_rate_hz: float = 50.0
     censored: str = "drop"  # "drop" | "negative"
+    pad_start: bool = True  # also window a segment's first second, padded as the engine pads
 
     @property
     def window_samples(self) -> int:
@@ -154,6 +161,7 @@ def build_windows(segs: list[Segment], spec: WindowSpec, step_samples: int | Non
     eps = 1e-6
     feats, starts, label, subj, t_end, ttc, cid = [], [], [], [], [], [], []
     offset, n_crash = 0, 0
+    pad = W - 1 if spec.pad_start else 0
     for seg in segs:
         n = len(seg.t_s)
         crash = seg.crash_t_s
@@ -161,9 +169,14 @@ def build_windows(segs: list[Segment], spec: WindowSpec, step_samples: int | Non
         if crash is not None:
             this_crash = n_crash
             n_crash += 1
-        if n >= W:
-            s = np.arange(0, n - W + 1, step)
-            e = s + W - 1
+        f = seg.features
+        if pad and n:
+            fill = np.zeros((pad, f.shape[1]))
+            fill[:, 1] = f[0, 1]  # the reset state: θ₀, ω = 0, d = 0, not destabilizing
+            f = np.concatenate([fill, f])
+        if n + pad >= W:
+            s = np.arange(0, n + pad - W + 1, step)  # window starts in the (padded) segment
+            e = s + W - 1 - pad                      # newest sample, as a row of the segment
             te = seg.t_s[e]
             if crash is not None:
                 to_crash = crash - te
@@ -183,8 +196,8 @@ def build_windows(segs: list[Segment], spec: WindowSpec, step_samples: int | Non
             t_end.append(te)
             ttc.append(to_crash)
             cid.append(np.full(len(s), this_crash, dtype=np.int64))
-        feats.append(seg.features.astype(np.float32))
-        offset += n
+        feats.append(f.astype(np.float32))
+        offset += len(f)
     cat = lambda parts, dtype: np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)  # noqa: E731
     return WindowSet(
         feats=np.concatenate(feats).astype(np.float32) if feats else np.zeros((0, 4), np.float32),

@@ -12,6 +12,7 @@ window:
   step_s: 0.2                    # rolling step between training windows (Wang et al.: 200 ms)
   sample_rate_hz: 50.0
   censored: drop                 # windows whose horizon runs past a non-crash segment end: drop | negative
+  pad_start: true                # window a segment's first second too, padded with the reset state as the engine does
 
 split:
   test_people_frac: 0.2          # held-out people (never seen in training or early stopping)
