@@ -38,7 +38,7 @@ def test_study_architecture_defaults():
 
 def test_normalisation_lives_in_the_module():
     torch.manual_seed(0)
-    m = MLPRegressor(window_s=0.0).eval()
+    m = MLPRegressor(window_s=0.0, residual=False).eval()
     m.fit_normalization([0.1, -0.2, 0.05], [0.3, 0.0, 0.25], 0.01, 0.2)
     sd = m.state_dict()
     assert torch.allclose(sd["x_std"], torch.tensor([0.3, 1.0, 0.25]))  # SD 0 → 1
@@ -46,6 +46,9 @@ def test_normalisation_lives_in_the_module():
     z = (x - torch.tensor([0.1, -0.2, 0.05])) / torch.tensor([0.3, 1.0, 0.25])
     expected = m.core(z) * 0.2 + 0.01
     assert torch.allclose(m(x), expected)
+    m.residual = True  # the core predicts the change from the newest deflection
+    assert torch.allclose(m(x), expected + x[:, -1, 2])
+    assert torch.allclose(m.normalize_target(m(x), x), m.core(z))
     assert FEATURES == ("theta_rad", "omega_rad_s", "d")
 
 
@@ -91,10 +94,13 @@ def test_fit_learns_and_early_stops():
     f = policy_frame()
     splits, rate = dd.make_splits(f, dd.DatasetSpec(window_s=0.0, subset="good_med_bad"))
     m = build("mlp", window_s=0.0, sample_rate_hz=rate)
-    m.fit_normalization(*dd.input_statistics(splits["train"]))
+    m.fit_normalization(*dd.input_statistics(splits["train"], residual=m.residual))
     before = dl._errors(m, splits["test"], np.arange(len(splits["test"])))[0]
     budget = {"samples_per_epoch": 3000, "max_epochs": 12, "patience": 3, "batch_size": 30,
               "eval_samples": 500, "test_samples": 1000}
     out = dl.fit(m, splits, budget, lr=1e-3, seed=0, progress=False)
     after = dl._errors(m, splits["test"], np.arange(len(splits["test"])))[0]
-    assert after < 0.5 * before and out["epochs_run"] <= 12 and out["best_epoch"] >= 0
+    test = splits["test"]
+    hold_last = float(np.mean(np.abs(test.windows()[:, -1, 2] - test.targets)))
+    assert after < before and after < 0.7 * hold_last
+    assert out["epochs_run"] <= 12 and out["best_epoch"] >= 0

@@ -13,6 +13,13 @@ length and the units without any caller-side conversion. Each network therefore 
 
 `forward(x)` maps raw windows (B, n_steps, 3) to raw deflections (B,); `forward_normalized`
 works in z-units and is what the Huber loss is computed on.
+
+`residual` (default True): the network predicts the change from the window's newest deflection,
+and the target statistics are those of that change: forward = d_newest + de-normalised core.
+Why: at 50 Hz (and more so at 200 Hz) the next deflection is mostly the current one, and a
+network that must rebuild the identity through tanh layers spends the small CPU budget on it
+(with direct outputs our budgeted models were worse than "repeat the last deflection"). A core
+that outputs 0 is exactly that baseline; the study's direct output is `residual=False`.
 """
 from __future__ import annotations
 
@@ -33,8 +40,9 @@ class DeflectionRegressor(nn.Module):
     arch = "base"
 
     def __init__(self, sample_rate_hz: float = 50.0, window_s: float = 0.0, future_s: float = 0.0,
-                 subset: str = "", source: str = ""):
+                 subset: str = "", source: str = "", residual: bool = True):
         super().__init__()
+        self.residual = bool(residual)
         self.sample_rate_hz = float(sample_rate_hz)
         self.window_s = float(window_s)
         self.future_s = float(future_s)
@@ -60,7 +68,13 @@ class DeflectionRegressor(nn.Module):
     def normalize_inputs(self, x: torch.Tensor) -> torch.Tensor:
         return (x - self.x_mean) / self.x_std
 
-    def normalize_target(self, t: torch.Tensor) -> torch.Tensor:
+    def normalize_target(self, t: torch.Tensor, x: torch.Tensor | None = None) -> torch.Tensor:
+        """Raw target deflections → z-units of what the core predicts (the change from the
+        newest deflection of window x when residual)."""
+        if self.residual:
+            if x is None:
+                raise ValueError("a residual regressor needs the windows to normalise its targets")
+            t = t - x[:, -1, 2]
         return (t - self.t_mean) / self.t_std
 
     def core(self, z: torch.Tensor) -> torch.Tensor:  # pragma: no cover - abstract
@@ -74,12 +88,13 @@ class DeflectionRegressor(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Raw windows (B, n_steps, 3) → deflection (B,) in VIP sign (not clipped)."""
-        return self.forward_normalized(x) * self.t_std + self.t_mean
+        y = self.forward_normalized(x) * self.t_std + self.t_mean
+        return y + x[:, -1, 2] if self.residual else y
 
     def describe(self) -> dict:
         return {"arch": self.arch, "sample_rate_hz": self.sample_rate_hz, "window_s": self.window_s,
                 "future_s": self.future_s, "n_steps": self.n_steps, "subset": self.subset,
-                "source": self.source}
+                "source": self.source, "residual": self.residual}
 
 
 def fc_stack(n_in: int, hidden: list[int], activation: str, dropout: float = 0.0) -> nn.ModuleList:

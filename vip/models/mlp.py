@@ -16,8 +16,8 @@ class MLPRegressor(DeflectionRegressor):
 
     def __init__(self, hidden: list[int] | tuple[int, ...] = (100, 100, 100), activation: str = "tanh",
                  sample_rate_hz: float = 50.0, window_s: float = 0.0, future_s: float = 0.0,
-                 subset: str = "", source: str = ""):
-        super().__init__(sample_rate_hz, window_s, future_s, subset, source)
+                 subset: str = "", source: str = "", residual: bool = True):
+        super().__init__(sample_rate_hz, window_s, future_s, subset, source, residual)
         self.hidden_layers = fc_stack(N_FEATURES * self.n_steps, list(hidden), activation)
         self.output_layer = nn.Linear(list(hidden)[-1] if hidden else N_FEATURES * self.n_steps, 1)
 

@@ -20,10 +20,10 @@ class RecurrentRegressor(DeflectionRegressor):
     def __init__(self, cell: str = "lstm", hidden_size: int = 100, num_layers: int = 4,
                  fc: list[int] | tuple[int, ...] = (100, 100, 100), dropout: float = 0.1,
                  activation: str = "tanh", sample_rate_hz: float = 50.0, window_s: float = 0.2,
-                 future_s: float = 0.0, subset: str = "", source: str = ""):
+                 future_s: float = 0.0, subset: str = "", source: str = "", residual: bool = True):
         if cell not in CELLS:
             raise ValueError(f"cell={cell!r}: expected one of {', '.join(CELLS)}")
-        super().__init__(sample_rate_hz, window_s, future_s, subset, source)
+        super().__init__(sample_rate_hz, window_s, future_s, subset, source, residual)
         self.arch = cell
         kwargs = {"nonlinearity": activation} if cell == "rnn" else {}
         setattr(self, cell, CELLS[cell](N_FEATURES, hidden_size, num_layers=num_layers, batch_first=True,

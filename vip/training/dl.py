@@ -11,7 +11,9 @@ What happens (why in brackets):
    and cut into windows at its own rate (`vip.training.dl_dataset`: segments never cross a
    crash; trials split into train / validation / test — validation is not the test set).
 2. Normalisation statistics from the training windows go into the module (the policy then needs
-   nothing but the module to act).
+   nothing but the module to act). By default the network predicts the change from the newest
+   deflection (`model.residual`, see vip.models.dl_common); `model.residual=false` is the
+   study's direct output.
 3. Adam on the Huber loss (δ = 1) of normalised targets, as in the study. Each epoch draws
    `samples_per_epoch` training windows with the seeded generator [the study's full passes over
    millions of windows do not fit a 2-core budget; the profile sets the sample budget]. Early
@@ -182,7 +184,6 @@ def fit(module, splits: dict, budget: dict, lr: float, seed: int, min_delta: flo
     val_idx = np.sort(rng.choice(len(val), min(len(val), budget["eval_samples"]), replace=False))
     opt = torch.optim.Adam(module.parameters(), lr=lr)
     loss_fn = torch.nn.HuberLoss(delta=1.0)
-    targets_z = module.normalize_target(torch.from_numpy(train.targets))
     best = {"val_mae": math.inf, "epoch": -1, "state": None}
     bs = budget["batch_size"]
     n_epoch = min(len(train), budget["samples_per_epoch"])
@@ -197,7 +198,7 @@ def fit(module, splits: dict, budget: dict, lr: float, seed: int, min_delta: flo
             b = draw[i:i + bs]
             x = torch.from_numpy(train.windows(b))
             opt.zero_grad()
-            loss = loss_fn(module.forward_normalized(x), targets_z[b])
+            loss = loss_fn(module.forward_normalized(x), module.normalize_target(torch.from_numpy(train.targets[b]), x))
             loss.backward()
             opt.step()
             total += loss.item() * len(b)
@@ -229,7 +230,7 @@ def build_module(m: dict, rate_hz: float):
                  fc=list(m.get("fc", [100, 100, 100])), dropout=float(m.get("dropout", 0.1)),
                  activation=str(m.get("activation", "tanh")), sample_rate_hz=rate_hz,
                  window_s=float(m["window_s"]), future_s=float(m["future_s"]), subset=m["subset"],
-                 source=m["source"])
+                 source=m["source"], residual=bool(m.get("residual", True)))
 
 
 def trainer(cfg) -> dict:
@@ -260,7 +261,7 @@ def trainer(cfg) -> dict:
 
     torch.manual_seed(seed)
     module = build_module(m, rate)
-    module.fit_normalization(*dd.input_statistics(splits["train"], seed=seed))
+    module.fit_normalization(*dd.input_statistics(splits["train"], seed=seed, residual=module.residual))
     mlflow.set_tags({"vip.registered_name": name, "vip.train_command": cmd})
     mlflow.log_params({"n_train_windows": len(splits["train"]), "n_validation_windows": len(splits["validation"]),
                        "n_test_windows": len(splits["test"]), "n_steps": module.n_steps,

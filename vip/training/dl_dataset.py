@@ -275,11 +275,15 @@ def make_splits(frame: pd.DataFrame, spec: DatasetSpec, seed: int = 0,
     return out, rate
 
 
-def input_statistics(w: Windows, max_rows: int = 200_000, seed: int = 0) -> tuple[np.ndarray, np.ndarray, float, float]:
+def input_statistics(w: Windows, max_rows: int = 200_000, seed: int = 0, residual: bool = False
+                     ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Per-feature mean/SD of the training inputs (newest sample of each window — the windows
-    overlap, so that is every training row once) and mean/SD of the targets."""
+    overlap, so that is every training row once) and mean/SD of the targets (of the change from
+    the newest deflection when `residual`)."""
     rng = np.random.default_rng(seed)
     idx = np.arange(len(w)) if len(w) <= max_rows else rng.choice(len(w), max_rows, replace=False)
     newest = w.view[w.anchors[idx], -1, :].astype(np.float64)
-    t = w.targets.astype(np.float64)
+    t = w.targets[idx].astype(np.float64)
+    if residual:
+        t = t - newest[:, 2]
     return newest.mean(0), newest.std(0), float(t.mean()), float(t.std())

@@ -5,6 +5,7 @@ trainer: vip.training.dl.trainer
 arch: mlp
 hidden: [100, 100, 100]
 activation: tanh
+residual: true                 # predict the change from the newest deflection (false: the study's direct output)
 window_s: 0.0                  # 0: the current sample only (MLP-GMB-0); 0.2, 0.3, 0.5 in the zoo
 future_s: 0.0                  # 0: predict the next sample; 0.1 with the 0.3-s window
 subset: good_med_bad           # good | med | bad | good_med | good_med_bad

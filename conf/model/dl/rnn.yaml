@@ -8,6 +8,7 @@ num_layers: 4
 fc: [100, 100, 100]
 dropout: 0.1                   # between recurrent layers and after each FC layer
 activation: tanh
+residual: true                 # predict the change from the newest deflection (false: the study's direct output)
 window_s: 0.2                  # seconds of past samples (0.2 → 11 samples at 50 Hz); 0.3, 0.5 in the zoo
 future_s: 0.0                  # 0: predict the next sample; 0.1 with the 0.3-s window
 subset: good                   # good | med | bad | good_med | good_med_bad

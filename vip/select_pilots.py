@@ -1,0 +1,460 @@
+"""Pick the digital-twin pilots from the DL zoo, train the VIP twins, report their fidelity.
+
+    python -m vip.select_pilots                         # everything below, quick budgets
+    python -m vip.select_pilots --profile paper         # VIP twins / assistant at paper budgets
+    python -m vip.select_pilots --stages select         # only steps 1-3
+    python -m vip.select_pilots -o data.vip.path=/real/vip_data_all.csv   # vip.train overrides
+
+Steps (paper §4.2.1; REF chose the exemplars by hand, here the rule is code):
+
+1. Every MARS zoo model (`vip-dl-*-mars`, newest version that is not an assistant instance)
+   flies solo: 3 × 30-s trials in the `pyvip` physics (conf/physics/pyvip.yaml), the same
+   seeded trials for every model. Features: the paper's Table 1 columns plus σ(ω) and μ|d|
+   (crashes summed over the trials, the rest averaged).
+2. k-means (k = 3, random_state 0) on the z-scored features. Clusters are labelled by the
+   paper's rule: the cluster whose centroid oscillates most (σθ, μ|ω|, RMS ω) with the largest
+   mean |d| is Bad, the one with the smallest values (small, intermittent actions) Good, the
+   other Medium.
+3. In each cluster, among the models trained on the matching subset (Good cluster → Good data,
+   …), the exemplar is the one nearest (z-space) to the group's synthetic people flown in the
+   same physics — the framework's stand-in for "the VIP performance characterisation of that
+   proficiency group". If the cluster holds no model of the matching subset, the nearest model
+   of that subset anywhere is taken and the report says so. The exemplar's version gets the
+   alias `<group>_mars`; the role model `vip-twin-<group>-mars` gets a version pointing at the
+   same network, with the same alias (conf/pilot/<group>_mars.yaml).
+4. VIP twins: each selected architecture (arch, window, horizon) is retrained on the VIP data of
+   3 people of its group (`model.source=vip model.people_per_group=3`) → aliases `<group>_vip`
+   on `vip-twin-<group>-vip`.
+5. The Good architecture is retrained on MARS Good data with seed + 1 as a newer version of its
+   name (tag instance=assistant): the assistant config of that architecture then loads a network
+   distinct from the pilot (alias `good_mars` stays on the zoo version).
+6. Twin fidelity: each twin's solo metrics beside those of its group's synthetic people
+   (`vip.data.synthetic`, the same people as in the generated files) in the same physics, the
+   relative differences, the ±35 % check and the Good < Medium < Bad ordering.
+
+Reports: outputs/reports/pilot_selection.md (+ pilot_features.csv), logged to an MLflow run.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parent.parent
+CONF_DIR = ROOT / "conf"
+GROUPS = ("good", "med", "bad")
+SUBSET_OF_GROUP = {"good": "good", "med": "med", "bad": "bad"}
+SYNTH_GROUP = {"good": "good", "med": "medium", "bad": "bad"}
+FEATURES = ("crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean_abs_omega_deg_s",
+            "sd_omega_deg_s", "rms_omega_deg_s", "mean_abs_d")
+OSCILLATION = ("sd_theta_deg", "mean_abs_omega_deg_s", "rms_omega_deg_s")
+FIDELITY = ("crashes", "pct_destab", "mean_abs_theta_deg", "rms_omega_deg_s")
+PAPER_EXEMPLARS = {"good": ("lstm", "good", 0.2, 0.0), "med": ("gru", "med", 0.3, 0.1), "bad": ("mlp", "bad", 0.5, 0.0)}
+TOLERANCE = 0.35
+
+
+def _paper_label(arch: str, subset: str, window_s: float, future_s: float) -> str:
+    from vip.training.dl import fmt_seconds
+
+    sub = {"good": "G", "med": "M", "bad": "B", "good_med": "GM", "good_med_bad": "GMB"}[subset]
+    w = fmt_seconds(window_s) + (f"f{fmt_seconds(future_s)}" if future_s > 0 else "")
+    return f"{arch.upper()}-{sub}-{w}"
+
+
+# ---------------------------------------------------------------------------------------------
+# Flying
+
+
+def fly(policy, physics, n_trials: int, duration_s: float, seed: int) -> dict:
+    """Solo metrics of one pilot (crashes summed over the trials, the rest averaged)."""
+    from vip import metrics
+    from vip.sim.engine import TrialParams, simulate
+
+    log = simulate(physics, TrialParams(n_trials=n_trials, duration_s=duration_s, seed=seed), policy)
+    per = metrics.per_trial(log.to_frame())
+    return {k: float(per[k].sum() if k == "crashes" else per[k].mean()) for k in FEATURES}
+
+
+def fly_people(people, physics, n_trials: int, duration_s: float, seed: int, rate_hz: float = 50.0) -> pd.DataFrame:
+    """Per-person solo metrics of synthetic people (one batch: n_trials trials per person)."""
+    from vip import metrics
+    from vip.data.synthetic import population_pilot
+    from vip.sim.engine import TrialParams, simulate
+
+    pilot = population_pilot(people, trials_per_person=n_trials, sample_rate_hz=rate_hz)
+    log = simulate(physics, TrialParams(n_trials=n_trials * len(people), duration_s=duration_s, seed=seed), pilot)
+    per = metrics.per_trial(log.to_frame())
+    per["person"] = np.arange(len(per)) // n_trials
+    agg = {k: ("sum" if k == "crashes" else "mean") for k in FEATURES}
+    return per.groupby("person")[list(FEATURES)].agg(agg)
+
+
+def synthetic_people(source: str, group: str, population_seed: int, per_group: int | None = None):
+    """The generated files' people of one group (MARS: all of the group; VIP: the first
+    `per_group`, the ones the VIP twins are trained on)."""
+    from vip.data import generate, synthetic
+
+    people = generate.mars_people() if source == "mars" else generate.vip_people()
+    chosen = [p for p in people if p.group == SYNTH_GROUP[group]]
+    if per_group is not None:
+        chosen = chosen[:per_group]
+    return [synthetic.draw_person(p.group, p.index, population_seed) for p in chosen], [p.ppt_id for p in chosen]
+
+
+# ---------------------------------------------------------------------------------------------
+# Registry
+
+
+def zoo_versions(source: str = "mars") -> list:
+    """Newest non-assistant version of every `vip-dl-*-<source>` zoo model (no variant)."""
+    from mlflow.tracking import MlflowClient
+
+    from vip.training.dl import parse_registered_name
+
+    client = MlflowClient()
+    out = []
+    for rm in client.search_registered_models(filter_string="name LIKE 'vip-dl-%'", max_results=1000):
+        p = parse_registered_name(rm.name)
+        if p is None or p["source"] != source or p["variant"]:
+            continue
+        versions = client.search_model_versions(f"name = '{rm.name}'", order_by=["version_number DESC"])
+        versions = [v for v in versions if v.tags.get("instance") != "assistant"]
+        if versions:
+            out.append((p, versions[0]))
+    return sorted(out, key=lambda pv: pv[1].name)
+
+
+def point_role(role: str, alias: str, mv) -> object:
+    """A version of the role model (e.g. vip-twin-good-mars) pointing at mv's network; alias on both."""
+    from mlflow.exceptions import MlflowException
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient()
+    try:
+        client.create_registered_model(role, description="digital-twin role; versions point at zoo networks")
+    except MlflowException:
+        pass
+    kwargs = {"model_id": mv.model_id} if getattr(mv, "model_id", None) else {}
+    rv = client.create_model_version(role, source=mv.source, run_id=mv.run_id,
+                                     tags={"network": f"{mv.name}/{mv.version}"}, **kwargs)
+    client.set_registered_model_alias(role, alias, rv.version)
+    client.set_registered_model_alias(mv.name, alias, mv.version)
+    return rv
+
+
+# ---------------------------------------------------------------------------------------------
+# Selection
+
+
+def zscore(x: np.ndarray, ref: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ref = x if ref is None else ref
+    mu, sd = ref.mean(0), ref.std(0)
+    sd = np.where(sd > 1e-12, sd, 1.0)
+    return (x - mu) / sd, mu, sd
+
+
+def label_clusters(z: pd.DataFrame, labels: np.ndarray) -> dict[int, str]:
+    """Cluster id → good / med / bad by centroid oscillation + mean |d| (paper's rule)."""
+    score = {}
+    for c in np.unique(labels):
+        cen = z[labels == c].mean()
+        score[int(c)] = float(cen[list(OSCILLATION)].mean() + cen["mean_abs_d"])
+    order = sorted(score, key=score.get)
+    names = {order[0]: "good", order[-1]: "bad"}
+    for c in order[1:-1]:
+        names[c] = "med"
+    return names
+
+
+def select(table: pd.DataFrame, references: dict[str, pd.Series]) -> tuple[pd.DataFrame, dict]:
+    """k-means + labels + exemplars. `table`: one row per model with FEATURES, arch, subset, …"""
+    from sklearn.cluster import KMeans
+
+    X = table[list(FEATURES)].to_numpy(float)
+    Z, mu, sd = zscore(X)
+    km = KMeans(n_clusters=3, random_state=0, n_init="auto").fit(Z)
+    zt = pd.DataFrame(Z, columns=FEATURES, index=table.index)
+    names = label_clusters(zt, km.labels_)
+    table = table.copy()
+    table["cluster"] = [names[int(c)] for c in km.labels_]
+    choice = {}
+    for g in GROUPS:
+        ref = references.get(g)
+        target = ((ref[list(FEATURES)].to_numpy(float) - mu) / sd) if ref is not None else \
+            zt[table["cluster"] == g].mean().to_numpy()
+        dist = np.sqrt(((Z - target) ** 2).sum(1))
+        table[f"dist_{g}"] = dist
+        matching = (table["subset"] == SUBSET_OF_GROUP[g]).to_numpy()
+        pool = matching & (table["cluster"] == g).to_numpy()
+        fallback = not pool.any()
+        if fallback:
+            pool = matching
+        if not pool.any():
+            raise RuntimeError(f"no zoo model trained on the {g} subset: train the zoo first "
+                               "(python -m vip.train -m experiment=dl_zoo)")
+        i = np.flatnonzero(pool)[np.argmin(dist[pool])]
+        choice[g] = {"index": table.index[i], "fallback": fallback, "reference": "synthetic people" if ref is not None
+                     else "cluster centroid"}
+    return table, choice
+
+
+# ---------------------------------------------------------------------------------------------
+# Training through vip.train (in process: one training at a time, no second interpreter)
+
+
+def train(overrides: list[str]) -> dict:
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from vip import train as vip_train
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="train", overrides=overrides)
+    vip_train.validate_train(cfg)
+    out = vip_train.train(cfg)
+    if not out or "failed" in out:
+        raise RuntimeError(f"training failed: {' '.join(overrides)}")
+    return out
+
+
+def model_overrides(p: dict, source: str, subset: str) -> list[str]:
+    from vip.training.dl import fmt_seconds
+
+    return [f"model=dl/{p['arch']}", f"model.subset={subset}", f"model.window_s={fmt_seconds(p['window_s'])}",
+            f"model.future_s={fmt_seconds(p['future_s'])}", f"model.source={source}"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Report
+
+
+def _fmt_row(d: dict) -> str:
+    return " | ".join(f"{d[k]:.0f}" if k == "crashes" else f"{d[k]:.3f}" if k == "mean_abs_d" else f"{d[k]:.1f}"
+                      for k in FEATURES)
+
+
+def fidelity_rows(twin: dict, people: pd.DataFrame) -> tuple[dict, dict, bool]:
+    ref = people.mean()
+    rel, ok = {}, True
+    for k in FIDELITY:
+        r = (twin[k] - ref[k]) / ref[k] if abs(ref[k]) > 1e-9 else (0.0 if abs(twin[k]) < 1e-9 else np.inf)
+        rel[k] = float(r)
+        ok &= bool(abs(r) <= TOLERANCE)
+    return ref.to_dict(), rel, ok
+
+
+def write_report(path: Path, ctx: dict) -> None:
+    L = []
+    head = " | ".join(FEATURES)
+    L += ["# Digital-twin pilot selection", "",
+          f"Physics `{ctx['physics']}`, {ctx['n_trials']} × {ctx['duration_s']:g}-s solo trials per model "
+          f"(seed {ctx['seed']}); crashes summed over the trials, the rest averaged. "
+          f"Solo flights took {ctx['time_fly_s']:.0f} s for {len(ctx['table'])} models.", "",
+          "## Zoo models and clusters (k-means, k = 3, z-scored features)", "",
+          f"| model | paper label | cluster | {head} | test MAE |",
+          "|" + "---|" * (len(FEATURES) + 4)]
+    t = ctx["table"]
+    for _, r in t.sort_values(["cluster", "name"]).iterrows():
+        L.append(f"| {r['name']} | {r['label']} | {r['cluster']} | {_fmt_row(r)} | {r['test_mae']} |")
+    L += ["", "Cluster labels follow the paper: highest oscillation (σθ, μ|ω|, RMS ω) + mean |d| → Bad, "
+          "lowest → Good, the other → Medium.", "", "## Exemplars", "",
+          "| group | chosen | paper | same as paper | cluster members of matching subset | chosen by |",
+          "|---|---|---|---|---|---|"]
+    for g in GROUPS:
+        ch = ctx["choice"][g]
+        r = t.loc[ch["index"]]
+        paper = _paper_label(*PAPER_EXEMPLARS[g])
+        n_match = int(((t["cluster"] == g) & (t["subset"] == SUBSET_OF_GROUP[g])).sum())
+        how = f"nearest to the {ch['reference']}" + (" (FALLBACK: no matching model in the cluster)" if ch["fallback"] else "")
+        L.append(f"| {g} | {r['label']} (`{r['name']}` v{r['version']}) | {paper} | "
+                 f"{'yes' if r['label'] == paper else 'no'} | {n_match} | {how} |")
+    same = [g for g in GROUPS if t.loc[ctx['choice'][g]['index'], 'label'] == _paper_label(*PAPER_EXEMPLARS[g])]
+    L += ["", f"Architectures matching the paper's exemplars: {len(same)} of 3"
+          + (f" ({', '.join(same)})." if same else "."), ""]
+    if ctx.get("references"):
+        L += ["## Synthetic people of each group (same physics and trials)", "",
+              f"| group | people | {head} |", "|" + "---|" * (len(FEATURES) + 2)]
+        for g, ref in ctx["references"].items():
+            L.append(f"| {g} | {ctx['ref_ids'][g]} | {_fmt_row(ref)} |")
+        L.append("")
+    if ctx.get("trained"):
+        L += ["## Models trained by this selection", "", "| role | registered | test MAE | fit time (s) |",
+              "|---|---|---|---|"]
+        for role, out in ctx["trained"].items():
+            L.append(f"| {role} | `{out['registered_name']}` v{out['version']} | {out['test_mae']:.4f} | "
+                     f"{out['time_fit_s']:.0f} |")
+        L.append("")
+    if ctx.get("fidelity"):
+        L += ["## Twin fidelity: twin vs. the synthetic people of its group", "",
+              f"Relative difference (twin − people) / people for {', '.join(FIDELITY)}; pass = all within "
+              f"±{TOLERANCE:.0%}.", "",
+              "| twin | who | " + head + " |", "|" + "---|" * (len(FEATURES) + 2)]
+        for twin, f in ctx["fidelity"].items():
+            L.append(f"| {twin} | twin | {_fmt_row(f['twin'])} |")
+            L.append(f"| {twin} | people ({f['n_people']}: {f['ids']}) | {_fmt_row(f['people'])} |")
+        L += ["", "| twin | " + " | ".join(f"Δ {k}" for k in FIDELITY) + " | within ±35 % |",
+              "|" + "---|" * (len(FIDELITY) + 2)]
+        for twin, f in ctx["fidelity"].items():
+            L.append(f"| {twin} | " + " | ".join(f"{100 * f['rel'][k]:+.0f} %" for k in FIDELITY)
+                     + f" | {'yes' if f['ok'] else 'no'} |")
+        for src in ("mars", "vip"):
+            tw = [f"{g}_{src}" for g in GROUPS if f"{g}_{src}" in ctx["fidelity"]]
+            if len(tw) == 3:
+                L += ["", f"Ordering Good < Medium < Bad across the {src.upper()} twins:"]
+                for k in FIDELITY:
+                    v = [ctx["fidelity"][x]["twin"][k] for x in tw]
+                    L.append(f"- {k}: {' < '.join(f'{x:.1f}' for x in v)} → "
+                             f"{'yes' if v[0] < v[1] < v[2] else 'no'}")
+        L.append("")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(L))
+
+
+# ---------------------------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="vip.select_pilots", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--stages", default="select,twins,assistant,fidelity",
+                    help="comma list of select, twins, assistant, fidelity (default: all)")
+    ap.add_argument("--profile", default="quick", choices=("quick", "paper"), help="budgets for the retrained models")
+    ap.add_argument("--physics", default="pyvip", help="conf/physics/<name>.yaml (default pyvip)")
+    ap.add_argument("--n-trials", type=int, default=3)
+    ap.add_argument("--duration-s", type=float, default=30.0)
+    ap.add_argument("--seed", type=int, default=0, help="trial seed of the solo flights and training seed")
+    ap.add_argument("--population-seed", type=int, default=0, help="seed of the generated synthetic population")
+    ap.add_argument("--people-per-group", type=int, default=3, help="VIP people per group for the VIP twins")
+    ap.add_argument("--report", default="outputs/reports/pilot_selection.md")
+    ap.add_argument("-o", "--override", action="append", default=[],
+                    help="Hydra override for vip.train and the store (tracking.uri=..., data.vip.path=...)")
+    args = ap.parse_args(argv)
+    stages = set(args.stages.split(","))
+    bad = stages - {"select", "twins", "assistant", "fidelity"}
+    if bad:
+        ap.error(f"--stages: unknown {', '.join(sorted(bad))}")
+
+    import mlflow
+    import torch
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from vip import registry, tracking
+    from vip.config import physics_params, to_container
+    from vip.policies.dl import DLPolicy
+    from vip.training.dl import parse_registered_name
+
+    torch.set_num_threads(1)
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        base = compose(config_name="train", overrides=["model=dl/lstm", f"physics={args.physics}", *args.override])
+    c = to_container(base)
+    physics = physics_params(c["physics"])
+    exp_id = tracking.prepare_store(c["tracking"])
+    fly_args = (physics, args.n_trials, args.duration_s, args.seed)
+    ctx = {"physics": args.physics, "n_trials": args.n_trials, "duration_s": args.duration_s, "seed": args.seed,
+           "trained": {}, "fidelity": {}, "references": {}, "ref_ids": {}}
+    report = Path(args.report)
+
+    # references: the synthetic people of each group, same physics and trials
+    people_ids = {}
+    for g in GROUPS:
+        people, ids = synthetic_people("mars", g, args.population_seed)
+        per_person = fly_people(people, *fly_args)
+        ctx["references"][g] = per_person.mean()
+        ctx["ref_ids"][g] = f"{len(ids)} MARS people"
+        people_ids[("mars", g)] = (per_person, ", ".join(ids))
+
+    chosen = {}
+    if "select" in stages:
+        t0 = time.perf_counter()
+        rows = []
+        versions = zoo_versions("mars")
+        if not versions:
+            raise SystemExit("vip.select_pilots: error: no MARS zoo model is registered in "
+                             f"{mlflow.get_registry_uri()}; train them with: python -m vip.train -m experiment=dl_zoo")
+        for p, mv in versions:
+            pol = DLPolicy(registry.load_torch(f"models:/{mv.name}/{mv.version}"), name=mv.name)
+            feats = fly(pol, *fly_args)
+            rows.append({"name": mv.name, "version": mv.version, "arch": p["arch"], "subset": p["subset"],
+                         "window_s": p["window_s"], "future_s": p["future_s"],
+                         "label": _paper_label(p["arch"], p["subset"], p["window_s"], p["future_s"]),
+                         "test_mae": mv.tags.get("test_mae", "?"), **feats})
+            print(f"[vip] solo {mv.name} v{mv.version}: crashes {feats['crashes']:.0f}, "
+                  f"mean|θ| {feats['mean_abs_theta_deg']:.1f}°, RMS ω {feats['rms_omega_deg_s']:.0f}°/s")
+        ctx["time_fly_s"] = time.perf_counter() - t0
+        table = pd.DataFrame(rows)
+        table, choice = select(table, ctx["references"])
+        ctx["table"], ctx["choice"] = table, choice
+        for g in GROUPS:
+            r = table.loc[choice[g]["index"]]
+            mv = registry.resolve(f"models:/{r['name']}/{r['version']}")
+            point_role(f"vip-twin-{g}-mars", f"{g}_mars", mv)
+            chosen[g] = parse_registered_name(r["name"])
+            print(f"[vip] {g}_mars → {r['label']} ({r['name']} v{r['version']})")
+        report.parent.mkdir(parents=True, exist_ok=True)
+        table.to_csv(report.with_name("pilot_features.csv"), index=False)
+    else:
+        for g in GROUPS:
+            mv = registry.resolve(f"models:/vip-twin-{g}-mars@{g}_mars", "python -m vip.select_pilots")
+            chosen[g] = parse_registered_name(mv.tags["network"].split("/")[0])
+
+    common = [f"profile={args.profile}", f"physics={args.physics}", *args.override]
+    if "twins" in stages:
+        for g in GROUPS:
+            out = train(model_overrides(chosen[g], "vip", SUBSET_OF_GROUP[g])
+                        + [f"model.people_per_group={args.people_per_group}", f"seed={args.seed}", *common])
+            mv = registry.resolve(f"models:/{out['registered_name']}/{out['version']}")
+            point_role(f"vip-twin-{g}-vip", f"{g}_vip", mv)
+            ctx["trained"][f"{g}_vip"] = out
+    if "assistant" in stages:
+        out = train(model_overrides(chosen["good"], "mars", "good") + [f"seed={args.seed + 1}", *common])
+        from mlflow.tracking import MlflowClient
+
+        MlflowClient().set_model_version_tag(out["registered_name"], out["version"], "instance", "assistant")
+        ctx["trained"]["good assistant instance"] = out
+    if "fidelity" in stages:
+        for src in ("mars", "vip"):
+            for g in GROUPS:
+                twin = f"{g}_{src}"
+                try:
+                    mv = registry.resolve(f"models:/vip-twin-{g}-{src}@{twin}")
+                except registry.ModelNotRegistered:
+                    continue
+                feats = fly(DLPolicy(registry.load_torch(f"models:/vip-twin-{g}-{src}@{twin}"), twin), *fly_args)
+                if src == "mars":
+                    per_person, ids = people_ids[("mars", g)]
+                else:
+                    people, idl = synthetic_people("vip", g, args.population_seed, args.people_per_group)
+                    per_person, ids = fly_people(people, *fly_args), ", ".join(idl)
+                ref, rel, ok = fidelity_rows(feats, per_person)
+                ctx["fidelity"][twin] = {"twin": feats, "people": ref, "rel": rel, "ok": ok,
+                                         "n_people": len(per_person), "ids": ids, "network": mv.tags.get("network")}
+                print(f"[vip] fidelity {twin}: " + ", ".join(f"{k} {100 * rel[k]:+.0f} %" for k in FIDELITY))
+    if "table" not in ctx:
+        prev = report.with_name("pilot_features.csv")
+        if prev.exists():
+            ctx["table"] = pd.read_csv(prev)
+            ctx["choice"] = {g: {"index": int(ctx["table"].index[ctx["table"]["name"] == registry.resolve(
+                f"models:/vip-twin-{g}-mars@{g}_mars").tags["network"].split("/")[0]][0]), "fallback": False,
+                "reference": "synthetic people"} for g in GROUPS}
+            ctx["time_fly_s"] = float("nan")
+    if "table" in ctx:
+        write_report(report, ctx)
+        with mlflow.start_run(experiment_id=exp_id, run_name="select_pilots",
+                              tags={"vip.kind": "select_pilots", "vip.git_commit": tracking.git_commit()}):
+            mlflow.log_params({"physics": args.physics, "n_trials": args.n_trials, "duration_s": args.duration_s,
+                               "seed": args.seed, "profile": args.profile, "stages": args.stages})
+            mlflow.log_artifact(str(report))
+            if report.with_name("pilot_features.csv").exists():
+                mlflow.log_artifact(str(report.with_name("pilot_features.csv")))
+        print(f"[vip] report: {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
