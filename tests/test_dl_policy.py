@@ -137,3 +137,28 @@ def test_tiny_training_run_through_vip_train(store, tmp_path):
     assert pol.window_samples == 6 and pol.sample_rate_hz == 50.0
     mv = registry.resolve("vip-dl-mlp-good_med_bad-w0.1-mars")
     assert mv.tags["train_command"].startswith("python -m vip.train model=dl/mlp model.subset=good_med_bad")
+
+
+def test_pilot_selection_labels_clusters_by_the_papers_rule_and_picks_matching_subsets():
+    import pandas as pd
+
+    from vip import select_pilots as sp
+
+    rng = np.random.default_rng(0)
+    level = {"good": 0.0, "med": 1.0, "bad": 2.0}
+    rows = []
+    for group, x in level.items():
+        for arch, subset in [("lstm", "good"), ("gru", "med"), ("mlp", "bad")]:
+            # cluster by behaviour `group`; the model's training subset varies inside each cluster
+            f = {k: 10 + 10 * x + rng.normal(0, 0.3) for k in sp.FEATURES}
+            f["mean_abs_d"] = 0.1 + 0.2 * x + rng.normal(0, 0.005)
+            rows.append({"name": f"{arch}-{subset}-{group}", "arch": arch, "subset": subset, **f})
+    table = pd.DataFrame(rows)
+    out, choice = sp.select(table, references={})
+    assert (out["cluster"] == out["name"].str.split("-").str[2]).all()
+    for g in sp.GROUPS:
+        r = out.loc[choice[g]["index"]]
+        assert r["cluster"] == g and r["subset"] == g and not choice[g]["fallback"]
+    # no Bad-subset model in the Bad cluster → the nearest Bad-subset model elsewhere, flagged
+    out, choice = sp.select(table[~((table["subset"] == "bad") & table["name"].str.endswith("bad"))], {})
+    assert choice["bad"]["fallback"] and out.loc[choice["bad"]["index"], "subset"] == "bad"
