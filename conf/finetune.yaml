@@ -30,7 +30,7 @@ dl:                            # dl: supervised fine-tuning (REF: Huber, Adam, b
   epochs: 20
   batch_size: 16
 pd:                            # pd: ridge refit of (kp, kd) toward the targets
-  ridge: 1.0                   # per sample, shrinkage toward the original gains (rad-scaled features)
+  ridge: 10.0                  # per sample, shrinkage toward the original gains (1.0 let disagreement-only data flip kd)
 evaluate:                      # before/after: the assistant flies solo in the engine
   n_trials: 5
   duration_s: 30.0

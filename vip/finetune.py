@@ -372,7 +372,7 @@ def _fit_dl(entry, data, t, cfg):
     def loss_now():
         module.eval()
         with torch.no_grad():
-            return float(loss_fn(module.forward_normalized(x), module.normalize_target(y))) if len(t) else float("nan")
+            return float(loss_fn(module.forward_normalized(x), module.normalize_target(y, x))) if len(t) else float("nan")
 
     before = loss_now()
     opt = torch.optim.Adam(module.parameters(), lr=float(f["learning_rate"]))
@@ -383,7 +383,7 @@ def _fit_dl(entry, data, t, cfg):
         perm = rng.permutation(len(t))
         for i in range(0, len(perm), int(f["batch_size"])):
             idx = torch.as_tensor(perm[i:i + int(f["batch_size"])])
-            loss = loss_fn(module.forward_normalized(x[idx]), module.normalize_target(y[idx]))
+            loss = loss_fn(module.forward_normalized(x[idx]), module.normalize_target(y[idx], x[idx]))
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -496,9 +496,11 @@ def compose_config(overrides: list[str]) -> dict:
 
 def main(argv: list[str] | None = None) -> dict:
     argv = sys.argv[1:] if argv is None else argv
+    from vip.registry import ModelNotRegistered
+
     try:
         return finetune(compose_config(argv))
-    except (ConfigError, ValueError) as e:
+    except (ConfigError, ValueError, ModelNotRegistered) as e:
         print(f"vip.finetune: error: {e}", file=sys.stderr)
         raise SystemExit(2)
 

@@ -1,6 +1,7 @@
 """The whole two-session study without people (`python -m vip.hitl_sim`, `make hitl-sim`).
 
     python -m vip.hitl_sim [study=hitl_sim] [study.simulation.participants=4] [study.trial_duration_s=30]
+                           [finetune.evaluate.n_trials=5 ...]   (overrides of conf/finetune.yaml)
 
 For each simulated participant a synthetic person (`study.simulation.people`, a pilot config such
 as `vip.data.synthetic.human_pilot`) holds the joystick (`vip.play.input.PolicyInput`) through the
@@ -97,6 +98,8 @@ def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
 
     torch.set_num_threads(1)
     study_name, rest = split_study(list(overrides or []))
+    ft_rest = [o[len("finetune."):] for o in rest if o.startswith("finetune.")]
+    rest = [o for o in rest if not o.startswith("finetune.")]
     t0 = time.perf_counter()
     cfg = compose("play", [f"+study={study_name}", "clock=fake", "prompts=true", "pause_on_crash=false",
                            "headless=true"] + rest)
@@ -116,11 +119,17 @@ def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
         pygame.init()
         display = Display(DisplayParams(**merged_display(cfg)))
     timings = {}
+    on_task_done = None
+    if cfg.get("mlflow"):
+        from vip.play.tracking import task_logger
+
+        on_task_done = task_logger(cfg)
 
     def run_session(session: int) -> None:
         t = time.perf_counter()
         for i, p in enumerate(participants):
-            SessionRunner(cfg, p, session, _devices(cfg, i, display), say=lambda _m: None).run()
+            SessionRunner(cfg, p, session, _devices(cfg, i, display), on_task_done=on_task_done,
+                          say=lambda _m: None).run()
             say(f"[vip.hitl_sim] {p} session {session} done ({time.perf_counter() - t:.1f} s)")
         timings[f"session{session}_s"] = time.perf_counter() - t
 
@@ -130,7 +139,7 @@ def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
     needed = sorted({assistant_key(study, p, 2) for p in participants})
     finetuned = {}
     ft_overrides = [f"study={study_name}", f"data_dir={out_dir}"] + [
-        o for o in rest if o.startswith(("tracking.", "physics", "study."))]
+        o for o in rest if o.startswith(("tracking.", "physics", "study."))] + ft_rest
     for key in needed:
         if key not in coached:
             raise ValueError(f"assistant {key} is used in session 2 but nobody coached it in session 1")

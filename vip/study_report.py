@@ -295,3 +295,11 @@ def human_ai_report(root_dir, out_dir) -> dict:
     return {"paths": {k: str(v) for k, v in paths.items()}, "n_participants": int(df["participant"].nunique()),
             "follow_rate": float(overall_follow), "catch_follow_rate": float(catch_follow),
             "wilcoxon": wil.to_dict(orient="records")}
+
+
+if __name__ == "__main__":
+    import sys
+
+    if len(sys.argv) != 3:
+        raise SystemExit("usage: python -m vip.study_report <study output dir> <report dir>")
+    print(json.dumps(human_ai_report(sys.argv[1], sys.argv[2])["paths"], indent=2))

@@ -114,10 +114,14 @@ class PolicyInput:
 
     def deflection(self, n: int, cue: int) -> float:
         if self.sched.due(n):
-            self.own = np.clip(np.asarray(self.policy.act(self.history.window(self.sched, n), self.rows),
-                                          float), -1.0, 1.0)
-        self.cues[0, n] = self.cue_deflection * np.sign(cue)
-        d, _ = self.follower.execute(n, np.array([cue != 0]), self.own, self.cues, self.accept_u[n:n + 1],
-                                     self.exec_noise[n:n + 1], self.tau[n:n + 1])
-        v = float(np.clip(d[0], -1.0, 1.0))
+            a = float(np.asarray(self.policy.act(self.history.window(self.sched, n), self.rows), float)[0])
+            self.own = np.array([min(max(a, -1.0), 1.0)])
+        if cue == 0:  # no cue: the follower's episode ends and the person acts on their own
+            self.follower.prev_triggered[:] = False
+            v = float(self.own[0])
+        else:
+            self.cues[0, n] = self.cue_deflection * (1.0 if cue > 0 else -1.0)
+            d, _ = self.follower.execute(n, np.array([True]), self.own, self.cues, self.accept_u[n:n + 1],
+                                         self.exec_noise[n:n + 1], self.tau[n:n + 1])
+            v = min(max(float(d[0]), -1.0), 1.0)
         return 0.0 if abs(v) < self.dead_zone else v

@@ -156,9 +156,15 @@ class RealtimeTrial:
         if self.display is not None:
             self.display.start_trial(theta0, np.random.default_rng(cue_rng.integers(2 ** 63)))
 
-        theta, omega = np.array([theta0]), np.zeros(1)
-        assist_out, prob, alarm = 0.0, float("nan"), False
+        # One trial at a time: numpy scalars through the engine's own functions (arrays of one
+        # element cost several times more per 5-ms step).
+        theta, omega = np.float64(theta0), np.float64(0.0)
+        assist_out, prob, alarm = 0.0, float("nan"), np.False_
         safe, danger = math.radians(self.gate.safe_deg), math.radians(self.gate.danger_deg)
+        has_cp = self.crash_predictor is not None
+        sched_a = scheds.get("assistant")
+        sched_c = scheds.get("crash_predictor")
+        gate = self.gate
         n = 0
         frames = 0
         paused = 0.0
@@ -181,21 +187,17 @@ class RealtimeTrial:
             max_steps_frame = max(max_steps_frame, target - n)
             crashed_this_frame = False
             while n < target:
-                th = float(theta[0])
-                if self.crash_predictor is not None and scheds["crash_predictor"].due(n):
-                    a = abs(th)
-                    if safe < a <= danger:
-                        prob = float(np.asarray(self.crash_predictor.act(
-                            hist.window(scheds["crash_predictor"], n), rows))[0])
+                if has_cp and sched_c.due(n):
+                    if safe < abs(theta) <= danger:
+                        prob = float(np.asarray(self.crash_predictor.act(hist.window(sched_c, n), rows))[0])
                     else:
                         prob = float("nan")
-                    alarm = prob > self.gate.threshold
-                new_model = self.assistant is not None and scheds["assistant"].due(n)
+                    alarm = np.bool_(prob > gate.threshold)
+                new_model = sched_a is not None and sched_a.due(n)
                 if new_model:
-                    assist_out = float(physics.clip_unit(np.asarray(
-                        self.assistant.act(hist.window(scheds["assistant"], n), rows), float))[0])
-                trig = bool(triggered(theta, np.array([alarm]) if self.crash_predictor is not None else None,
-                                      self.gate)[0])
+                    a = float(np.asarray(self.assistant.act(hist.window(sched_a, n), rows), float)[0])
+                    assist_out = min(max(a, -1.0), 1.0)
+                trig = bool(triggered(theta, alarm if has_cp else None, gate))
                 cue = 0
                 if spec.mode == "assisted":
                     cue = catch_dir if catch_now else (_sign(assist_out) if trig else 0)
@@ -205,37 +207,37 @@ class RealtimeTrial:
                     d = -assist_out if dis and spec.coaching_execute == "human_direction" else assist_out
                     pilot_a, assist_a, actor, trig_flag = assist_out, h, ACTOR_PILOT, dis
                     if dis and new_model:
-                        dis_windows.append(hist.window(scheds["assistant"], n)[0].copy())
+                        dis_windows.append(hist.window(sched_a, n)[0].copy())
                         dis_model.append(assist_out)
                         dis_human.append(h)
                         dis_step.append(n)
                 else:
-                    d = float(np.clip(h, -1.0, 1.0))
+                    d = min(max(h, -1.0), 1.0)
                     pilot_a = h
-                    assist_a = assist_out if self.assistant is not None else float("nan")
+                    assist_a = assist_out if sched_a is not None else float("nan")
                     actor = ACTOR_HUMAN_CUED if cue != 0 else ACTOR_PILOT
                     trig_flag = trig
                 arrow_log[n], catch_log[n] = cue, catch_now and spec.mode == "assisted"
-                d_arr = np.array([d])
-                destab = bool(physics.is_destabilizing(theta, omega, d_arr)[0])
+                d = np.float64(d)
+                destab = bool(physics.is_destabilizing(theta, omega, d))
                 log.record(n, theta, omega, d, actor, pilot_a, assist_a, destab, prob, trig_flag)
-                theta, omega, crashed = physics.step(p, theta, omega, d_arr)
-                hist.append(n, float(theta[0]), float(omega[0]), d, destab)
-                if crashed[0]:
+                theta, omega, crashed = physics.step(p, theta, omega, d)
+                hist.append(n, float(theta), float(omega), float(d), destab)
+                if crashed:
                     log.crash[0, n] = True
-                    theta = np.array([reset_pool[n_crashes % n_pool]])
-                    omega = np.zeros(1)
+                    theta = np.float64(reset_pool[n_crashes % n_pool])
+                    omega = np.float64(0.0)
                     n_crashes += 1
-                    hist.reset(n, float(theta[0]))
+                    hist.reset(n, float(theta))
                     if n + 1 < N:
                         log.reset[0, n + 1] = True
-                    alarm, prob = False, float("nan")
+                    alarm, prob = np.False_, float("nan")
                     self.human.on_crash()
                     for pol in (self.assistant, self.crash_predictor):
                         if pol is not None:
                             pol.on_crash(rows)
                     if self.display is not None:
-                        self.display.on_reset(float(theta[0]))
+                        self.display.on_reset(float(theta))
                     crashed_this_frame = True
                 n += 1
                 if crashed_this_frame and spec.pause_on_crash and spec.prompts:
@@ -244,8 +246,8 @@ class RealtimeTrial:
             if n < N:
                 max_lag = max(max_lag, lag)
             if self.display is not None:
-                self.display.frame(float(theta[0]), int(arrow_log[n - 1]) if n else 0, (N - n) * dt,
-                                   {"theta_deg": f"{math.degrees(theta[0]):.1f}", "d": f"{log.d[0, n - 1]:.2f}"}
+                self.display.frame(float(theta), int(arrow_log[n - 1]) if n else 0, (N - n) * dt,
+                                   {"theta_deg": f"{math.degrees(theta):.1f}", "d": f"{log.d[0, n - 1]:.2f}"}
                                    if n else None)
             frames += 1
             if crashed_this_frame and spec.pause_on_crash and spec.prompts and n < N:

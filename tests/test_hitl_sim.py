@@ -1,0 +1,191 @@
+"""The study without people: the two-session pipeline end to end, and fine-tuning by model kind."""
+import os
+
+os.environ["SDL_VIDEODRIVER"] = "dummy"
+os.environ["SDL_AUDIODRIVER"] = "dummy"
+
+import json  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import pytest  # noqa: E402
+
+from vip.hitl_sim import compose, simulate_study  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    """One MLflow store for the module (creating a sqlite store costs seconds)."""
+    import mlflow
+
+    root = tmp_path_factory.mktemp("mlflow")
+    overrides = [f"tracking.uri=sqlite:///{root}/mlflow.db", f"tracking.artifact_root={root}/artifacts"]
+    yield overrides
+    mlflow.set_tracking_uri("")
+
+
+def test_two_simulated_participants_run_both_sessions_finetune_and_report(tmp_path, store):
+    out = tmp_path / "sim"
+    t0 = time.perf_counter()
+    res = simulate_study(["study=hitl_sim", f"study.out_dir={out}", "study.trial_duration_s=2.0",
+                          "study.trials_per_task=2", "study.simulation.participants=2",
+                          "finetune.evaluate.n_trials=2", "finetune.evaluate.duration_s=10", "mlflow=true", *store], say=lambda m: None)
+    elapsed = time.perf_counter() - t0
+    assert res["participants"] == ["P01", "P02"]
+    for p in ("P01", "P02"):
+        for session, tasks in ((1, ("solo", "assisted", "coaching")),
+                               (2, ("solo", "assisted_original", "assisted_finetuned"))):
+            for task in tasks:
+                for i in range(2):
+                    assert (out / p / f"session{session}" / task / f"trial_{i}.parquet").exists()
+        survey = json.loads((out / p / "survey.json").read_text())
+        assert len(survey["tasks"]) == 3
+    ft = json.loads((out / "P01" / "session2" / "assisted_finetuned" / "trial_0.json").read_text())
+    assert ft["assistant_version"] == "hitl" and ft["assistant"].endswith("_hitl")
+    assert sum(res["finetuned"][k]["samples"] for k in ("A", "B")) > 0
+    for key in ("A", "B"):
+        f = res["finetuned"][key]
+        assert f["alias"] == "hitl" and f["trials"] == 2
+        if f["samples"]:
+            assert f["people"] == 1 and f["loss_after"] <= f["loss_before"]
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient()
+    exp = client.get_experiment_by_name("vip")
+    runs = client.search_runs([exp.experiment_id], "tags.`vip.kind` = 'human_task'", max_results=100)
+    assert len(runs) == 2 * 6 and {r.data.tags["vip.task"] for r in runs} >= {"coaching", "assisted_finetuned"}
+    mv = client.get_model_version_by_alias("vip-pd-pd-soft", "hitl")
+    assert float(mv.tags["kp"]) == pytest.approx(res["finetuned"]["A"]["kp_after"])
+    paths = res["report"]["paths"]
+    for name in ("report_md", "task_metrics", "wilcoxon", "follow", "disagreements", "survey", "differences",
+                 "differences_png"):
+        assert os.path.exists(paths[name]), name
+    tm = pd.read_csv(paths["task_metrics"])
+    assert tm["score"].notna().sum() == 2 * 5                   # every non-coaching task scored
+    assert set(pd.read_csv(paths["wilcoxon"])["comparison"]) == {"S1T1 vs S2T1", "S2T1 vs S2T2"}
+    assert 0.0 <= res["report"]["follow_rate"] <= 1.0
+    assert elapsed < 120
+
+
+def test_follow_rate_applies_the_450_ms_window():
+    from vip.study_report import follow_stats
+
+    n = 400
+    arrow = np.zeros(n, int)
+    arrow[100:300] = 1                                           # one cue episode of 1 s
+    pilot = np.zeros(n)
+    pilot[200:250] = 0.5                                         # follows only after 500 ms
+    frame = pd.DataFrame({"trial": 0, "arrow": arrow, "pilot_action": pilot})
+    late = follow_stats(frame, dt_s=0.005)
+    assert late["episodes"] == 1 and late["followed"] == 0 and late["rows_followed_in_window"] == 0
+    pilot[150:160] = 0.5                                         # and also within 250 ms
+    early = follow_stats(pd.DataFrame({"trial": 0, "arrow": arrow, "pilot_action": pilot}), dt_s=0.005)
+    assert early["followed"] == 1 and early["rows_followed_in_window"] == 10
+
+
+def _coach(tmp_path, assistant, key, n_trials=2, duration_s=3.0):
+    """Session-1 coaching trials of a person who always pushes against the assistant."""
+    import pygame
+
+    pygame.init()
+    from vip.play import store as files
+    from vip.play.clock import FakeClock
+    from vip.play.events import ScriptedEvents
+    from vip.play.input import PolicyInput
+    from vip.play.realtime import RealtimeTrial, TrialSpec
+    from vip.policies.analytic import PDAssistant
+    from vip.sim.physics import PhysicsParams
+
+    for i in range(n_trials):
+        r = RealtimeTrial(PhysicsParams(), TrialSpec(mode="coaching", duration_s=duration_s, prompts=False,
+                                                     trial_index=i),
+                          PolicyInput(PDAssistant(kp=-0.4, kd=-0.1), dead_zone=0.01), FakeClock(),
+                          ScriptedEvents(None), assistant=assistant).run()
+        files.save_trial(tmp_path / "P09" / "session1" / "coaching", i, r,
+                         {"participant": "P09", "session": 1, "task": "coaching", "assistant_key": key,
+                          "assistant_version": "original"})
+
+
+def test_finetune_a_registered_torch_model(tmp_path, store):
+    """The DL path for real: a small registered MLP is fine-tuned toward the person's direction and
+    registered again with alias hitl; the bare name's original version is pinned."""
+    import mlflow
+    import torch
+
+    from vip import registry, tracking
+    from vip.finetune import finetune, finetuned_policy_config, original_policy_config
+    from vip.models.mlp import MLPRegressor
+    from vip.policies.dl import dl_policy
+
+    cfg = compose("finetune", ["study=hitl_sim", "assistant_key=D", f"data_dir={tmp_path}", *store,
+                               "dl.epochs=30", "evaluate.n_trials=2", "evaluate.duration_s=5"])
+    tracking.prepare_store(cfg["tracking"])
+    torch.manual_seed(0)
+    module = MLPRegressor(hidden=[16], sample_rate_hz=50.0, window_s=0.0)
+    module.fit_normalization([0, 0, 0], [0.3, 1.0, 0.3], 0.0, 0.3)
+    with mlflow.start_run():
+        registry.log_torch(module, "vip-dl-test-mlp")
+    entry = {"label": "MLP-test", "kind": "dl",
+             "policy": {"name": "mlp_test", "_target_": "vip.policies.dl.dl_policy", "model": "models:/vip-dl-test-mlp"}}
+    cfg["study"]["assistants"]["D"] = entry
+    _coach(tmp_path, dl_policy("models:/vip-dl-test-mlp", name="mlp_test"), "D")
+    out = finetune(cfg)
+    assert out["kind"] == "dl" and out["alias"] == "hitl" and out["samples"] > 20
+    assert out["loss_after"] < out["loss_before"]
+    assert original_policy_config(entry)["model"] == "models:/vip-dl-test-mlp@original"
+    tuned = dl_policy(finetuned_policy_config(entry)["model"])
+    orig = dl_policy(original_policy_config(entry)["model"])
+    w = np.zeros((4, 1, 4))
+    w[:, 0, 0] = [-0.2, -0.1, 0.1, 0.2]
+    assert not np.allclose(tuned.act(w, np.arange(4)), orig.act(w, np.arange(4)))
+    assert "solo_before_crashes" in out and "solo_after_crashes" in out
+
+
+def _register_sb3(algo, name):
+    import mlflow
+
+    from vip.envs import BalanceEnv
+    from vip.policies.rl import sb3_class
+    from vip.training.rl import register
+
+    model = sb3_class(algo)("MlpPolicy", BalanceEnv(), seed=0, device="cpu",
+                            policy_kwargs={"net_arch": [32, 32]}, learning_starts=10)
+    with mlflow.start_run():
+        register(model, {"name": name, "algo": "sac" if algo == "sac" else "ddpg", "registered_name": name}, "quick")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind,algo", [("rl", "sac"), ("rl", "ddpg"), ("sac_airl", "sac")])
+def test_finetune_sb3_assistants(tmp_path, store, kind, algo):
+    """SAC/DDPG by behaviour cloning of the actor, SAC-AIRL by more AIRL rounds (small models)."""
+    from vip import tracking
+    from vip.finetune import finetune
+    from vip.policies.rl import registered
+
+    name = f"vip-rl-test-{kind}-{algo}"
+    cfg = compose("finetune", ["study=hitl_sim", "assistant_key=R", f"data_dir={tmp_path}", *store,
+                               "bc.epochs=20", "airl.timesteps=512", "airl.n_envs=2", "airl.gen_train_timesteps=64",
+                               "evaluate.n_trials=2", "evaluate.duration_s=5"])
+    tracking.prepare_store(cfg["tracking"])
+    _register_sb3(algo, name)
+    cfg["study"]["assistants"]["R"] = {"label": name, "kind": kind,
+                                       "policy": {"name": algo, "_target_": "vip.policies.rl.registered",
+                                                  "model": f"models:/{name}@quick"}}
+    _coach(tmp_path, registered(f"models:/{name}@quick", name=algo), "R", duration_s=2.0)
+    out = finetune(cfg)
+    assert out["alias"] == "hitl" and out["samples"] > 0 and out["version"] == "2"
+    if kind == "rl":
+        assert out["loss_after"] < out["loss_before"]
+    registered(f"models:/{name}@hitl")
+
+
+@pytest.mark.slow
+def test_four_simulated_participants_at_paper_durations_within_five_minutes(tmp_path, store):
+    t0 = time.perf_counter()
+    res = simulate_study(["study=hitl_sim", f"study.out_dir={tmp_path / 'sim'}", *store], say=print)
+    elapsed = time.perf_counter() - t0
+    print(f"hitl-sim, 4 participants x 2 sessions x 9 trials x 30 s + fine-tuning + report: {elapsed:.1f} s "
+          f"{res['timings']}")
+    assert len(res["participants"]) == 4
+    assert elapsed <= 300
