@@ -232,7 +232,7 @@ def _register_pd(name: str, kp: float, kd: float):
     return client.get_model_version(name, version)
 
 
-def _rl_model(entry, lr_override: float | None = None):
+def _rl_model(entry, lr_override: float | None = None, env=None):
     """(SB3 model, its algo, its training kind) of a registered RL assistant (full model, trainable)."""
     try:
         import mlflow
@@ -249,7 +249,7 @@ def _rl_model(entry, lr_override: float | None = None):
     zip_rel = meta.flavors["python_function"]["artifacts"][ZIP_ARTIFACT]["path"]
     algo = meta.metadata["algo"]
     lr = 0.0 if lr_override is None else float(lr_override)
-    model = sb3_class(algo).load(str(local / zip_rel), device="cpu",
+    model = sb3_class(algo).load(str(local / zip_rel), env=env, device="cpu",
                                  custom_objects={"learning_rate": lr, "lr_schedule": lambda _: lr})
     return model, algo, meta.metadata.get("kind", algo)
 
@@ -317,8 +317,10 @@ def _fit_airl(entry, data, t, cfg):
     from vip.policies.rl import RLAssistant, SB3Actor
 
     a = cfg["airl"]
-    model, algo, kind = _rl_model(entry, lr_override=float(a["learning_rate"]))
     env_kwargs = dict(a.get("env") or {})
+    venv = make_vec_env(BalanceEnv, n_envs=int(a["n_envs"]), seed=int(cfg.get("seed", 0)),
+                        env_kwargs={"physics_preset": cfg.get("physics"), **env_kwargs})
+    model, algo, kind = _rl_model(entry, lr_override=float(a["learning_rate"]), env=venv)
     env = BalanceEnv(cfg.get("physics"), **env_kwargs)
     obs = _rl_obs(data["window"])
     nxt, dones = [], []
@@ -329,9 +331,6 @@ def _fit_airl(entry, data, t, cfg):
         dones.append(crashed)
     demos = Transitions(obs=obs, acts=np.asarray(t, np.float32).reshape(-1, 1), infos=np.array([{}] * len(t)),
                         next_obs=np.asarray(nxt, np.float32), dones=np.asarray(dones, bool))
-    venv = make_vec_env(BalanceEnv, n_envs=int(a["n_envs"]), seed=int(cfg.get("seed", 0)),
-                        env_kwargs={"physics_preset": cfg.get("physics"), **env_kwargs})
-    model.set_env(venv)
     reward_net = BasicShapedRewardNet(venv.observation_space, venv.action_space, normalize_input_layer=RunningNorm)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = AIRL(demonstrations=demos, demo_batch_size=min(int(a["demo_batch_size"]), len(t)), venv=venv,
