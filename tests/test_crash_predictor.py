@@ -63,6 +63,7 @@ def test_start_padding_matches_the_engines_reset_fill():
     first = ws.crash_id == 0
     # Newest samples at rows 0, 10, …, 190 of the 200-row segment; positive iff (200 − e)·0.02 ≤ 0.8.
     assert first.sum() == 20 and ws.label[first].tolist() == [0.0] * 16 + [1.0] * 4
+    assert ws.padded[first].tolist() == [True] * 5 + [False] * 15  # newest rows 0…40 < W − 1
     assert (~first).sum() == 12 and ws.label[~first].sum() == 0  # e ≤ 110 in the censored segment
     x = ws.gather()
     theta0 = segs[0].features[0, 1]

@@ -344,6 +344,13 @@ def trainer(cfg) -> dict:
     p = model.predict_proba(test_eval.gather())
     y = test_eval.label.astype(int)
     metrics = classification_metrics(y, p, m["threshold"], m["recalls"])
+    if test_eval.padded is not None and test_eval.padded.any():
+        # Comparable with predictors trained without start padding (Wang et al.'s windows).
+        full = ~test_eval.padded
+        sub = classification_metrics(y[full], p[full], m["threshold"], m["recalls"])
+        metrics["roc_auc_full_window"] = sub["roc_auc"]
+        metrics["fpr_at_threshold_full_window"] = sub.get("fpr_at_threshold", float("nan"))
+        metrics["padded_window_share"] = float(test_eval.padded.mean())
     test_people = {s for s, r in roles.items() if r == "test"}
     metrics.update(crash_prevention(model, segs, test_people, spec, m["threshold"], m["prevention_leads_s"],
                                     budget.get("max_prevention_crashes"), seed))

@@ -135,6 +135,7 @@ class WindowSet:
     time_to_crash_s: np.ndarray  # (N,) t_crash − t_end (inf: the segment did not end in a crash)
     crash_id: np.ndarray       # (N,) int64 index of the segment's crash (−1: none)
     window_samples: int
+    padded: np.ndarray | None = None  # (N,) bool: the window starts before its segment (start padding)
 
     def __len__(self) -> int:
         return len(self.starts)
@@ -147,7 +148,7 @@ class WindowSet:
     def subset(self, mask: np.ndarray) -> "WindowSet":
         return WindowSet(self.feats, self.starts[mask], self.label[mask], self.subject[mask],
                          self.t_end_s[mask], self.time_to_crash_s[mask], self.crash_id[mask],
-                         self.window_samples)
+                         self.window_samples, None if self.padded is None else self.padded[mask])
 
 
 def build_windows(segs: list[Segment], spec: WindowSpec, step_samples: int | None = None,
@@ -159,7 +160,7 @@ def build_windows(segs: list[Segment], spec: WindowSpec, step_samples: int | Non
     W = spec.window_samples
     step = spec.step_samples if step_samples is None else step_samples
     eps = 1e-6
-    feats, starts, label, subj, t_end, ttc, cid = [], [], [], [], [], [], []
+    feats, starts, label, subj, t_end, ttc, cid, padded = [], [], [], [], [], [], [], []
     offset, n_crash = 0, 0
     pad = W - 1 if spec.pad_start else 0
     for seg in segs:
@@ -189,7 +190,8 @@ def build_windows(segs: list[Segment], spec: WindowSpec, step_samples: int | Non
                 if spec.censored == "drop":
                     dt = (seg.t_s[-1] - seg.t_s[0]) / max(n - 1, 1)
                     keep &= (seg.t_s[-1] + dt) - te >= spec.horizon_s - eps
-            s, te, to_crash, y = s[keep], te[keep], to_crash[keep], y[keep]
+            s, e, te, to_crash, y = s[keep], e[keep], te[keep], to_crash[keep], y[keep]
+            padded.append(e < W - 1)
             starts.append(offset + s)
             label.append(y.astype(np.float32))
             subj.append(np.full(len(s), seg.subject, dtype=object))
@@ -203,7 +205,7 @@ def build_windows(segs: list[Segment], spec: WindowSpec, step_samples: int | Non
         feats=np.concatenate(feats).astype(np.float32) if feats else np.zeros((0, 4), np.float32),
         starts=cat(starts, np.int64), label=cat(label, np.float32), subject=cat(subj, object),
         t_end_s=cat(t_end, np.float64), time_to_crash_s=cat(ttc, np.float64),
-        crash_id=cat(cid, np.int64), window_samples=W)
+        crash_id=cat(cid, np.int64), window_samples=W, padded=cat(padded, bool))
 
 
 def crash_subjects(segs: list[Segment]) -> np.ndarray:
