@@ -1,0 +1,97 @@
+"""Launchers are config only: joblib and submitit_local give the same numbers; SLURM's sbatch script.
+
+The same 4-cell sweep (PD pilot, assistant none/pd, seeds 0/1, 5-s trials) runs with the default
+joblib launcher and with `hydra/launcher=local` (submitit's local executor: one process per job).
+"""
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+from mlflow.tracking import MlflowClient
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "0"}
+SWEEP = ["-m", "experiment=smoke", "trial.seed=0,1", "trial.duration_s=5",
+         "tracking.log_plots=false", "tracking.log_trials=false"]
+# conf/config.yaml sets hydra.launcher.n_jobs (joblib's worker count) for every launcher;
+# submitit rejects it, so the submitit launchers need it cancelled.
+SUBMITIT = ["hydra/launcher=local", "hydra.launcher.n_jobs=null"]
+
+
+def sweep(cwd: Path, *extra: str) -> subprocess.CompletedProcess:
+    cwd.mkdir(parents=True, exist_ok=True)
+    r = subprocess.run([sys.executable, "-m", "vip.run", *SWEEP, *extra], cwd=cwd, env=ENV,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r
+
+
+def per_trial_by_key(cwd: Path) -> dict[str, pd.DataFrame]:
+    """{resume key: per_trial_metrics.csv} for every FINISHED cell run of the sweep in `cwd`."""
+    client = MlflowClient(f"sqlite:///{cwd}/outputs/mlflow.db")
+    exp = client.get_experiment_by_name("vip")
+    runs = client.search_runs([exp.experiment_id], filter_string="tags.`vip.kind` = 'cell'")
+    assert {r.info.status for r in runs} == {"FINISHED"}
+    parent = {r.data.tags.get("mlflow.parentRunId") for r in runs}
+    assert len(parent) == 1 and None not in parent  # the env-var hand-off reached every job
+    out = {}
+    for r in runs:
+        path = client.download_artifacts(r.info.run_id, "per_trial_metrics.csv", str(cwd / r.info.run_id))
+        out[r.data.tags["vip.resume_key"]] = pd.read_csv(path)
+    return out
+
+
+def test_joblib_and_submitit_local_give_identical_per_trial_metrics(tmp_path):
+    sweep(tmp_path / "joblib")
+    sweep(tmp_path / "submitit", *SUBMITIT)
+    a, b = per_trial_by_key(tmp_path / "joblib"), per_trial_by_key(tmp_path / "submitit")
+    assert len(a) == 4 and set(a) == set(b)
+    for key in a:
+        pd.testing.assert_frame_equal(a[key], b[key], check_exact=True)
+
+    # submitit_local ran every job as its own process: one job folder per job, named by its PID
+    folders = [p for p in (tmp_path / "submitit" / "outputs" / "multirun").glob("*/*/.submitit/*")
+               if p.name.isdigit()]
+    pids = {int(p.name) for p in folders}
+    assert len(folders) == 4 and len(pids) == 4 and os.getpid() not in pids
+    for p in folders:
+        log = (p / f"{p.name}_0_log.out").read_text()
+        assert re.search(rf"JobEnvironment\(job_id={p.name},", log), log[-1000:]
+        assert "Job completed successfully" in log
+
+
+def test_slurm_config_renders_an_sbatch_job_array(tmp_path, monkeypatch):
+    """No cluster here: check that every key of conf/hydra/launcher/slurm.yaml is accepted by
+    submitit and lands in the sbatch script it would submit (as Hydra's SlurmLauncher does)."""
+    import submitit
+    from hydra import compose, initialize_config_dir
+    from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
+    from omegaconf import OmegaConf
+
+    fake_bin = tmp_path / "bin"
+    fake_bin.mkdir()
+    (fake_bin / "srun").write_text("#!/bin/sh\nexit 1\n")  # submitit only checks that srun exists
+    (fake_bin / "srun").chmod(0o755)
+    monkeypatch.setenv("PATH", f"{fake_bin}{os.pathsep}{os.environ['PATH']}")
+
+    overrides = ["hydra/launcher=slurm", "hydra.launcher.n_jobs=null", "hydra.launcher.partition=cpu",
+                 "hydra.launcher.timeout_min=30", "hydra.launcher.array_parallelism=2"]
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("config", overrides=overrides, return_hydra_config=True)
+    params = OmegaConf.to_container(cfg.hydra.launcher, resolve=False)
+    assert params.pop("_target_").endswith("SlurmLauncher")
+    for key in ("submitit_folder", "name"):  # interpolations resolved by Hydra at launch time
+        params.pop(key)
+    ex = submitit.AutoExecutor(cluster="slurm", folder=str(tmp_path / "sub"),
+                               slurm_max_num_timeout=params.pop("max_num_timeout"))
+    base = set(OmegaConf.structured(BaseQueueConf).keys())
+    ex.update_parameters(**{k if k in base else f"slurm_{k}": v for k, v in params.items()})
+    ex._executor.parameters["map_count"] = 4  # a 4-cell sweep becomes one array
+    script = ex._executor._make_submission_file_text("python -m vip.run", "uid")
+    for line in ("#SBATCH --partition=cpu", "#SBATCH --time=30", "#SBATCH --array=0-3%2",
+                 "#SBATCH --cpus-per-task=1", "#SBATCH --mem=4GB", "export MLFLOW_DISABLE_TELEMETRY=true"):
+        assert line in script, script
+
