@@ -7,7 +7,6 @@ issue: quick ≤ 5 s, full ≤ 60 s and ≤ 2 GB. Timings on a shared machine ar
 from __future__ import annotations
 
 import argparse
-import resource
 import subprocess
 import sys
 import tempfile
@@ -39,7 +38,6 @@ def main() -> None:
         tb, mb = BUDGETS[size]
         mr = f"{rss / mb:6.2f}" if mb else "     -"
         print(f"{size:6} {wall:8.1f} {tb:8.1f} {wall / tb:6.2f} {rss:7.3f} {str(mb or '-'):>9} {mr}")
-    del resource
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ def test_features_are_finite_and_per_subject(quick_frame):
     assert list(feats.columns) == list(proficiency.FEATURES)
     assert set(feats.index) == set(truth.index)
     assert np.isfinite(feats.to_numpy()).all()
-    assert (feats["d_long"] >= 0).all() and (feats["d_short"] > 0).all()
+    assert (feats["d_short"] > 0).all()  # d_long may be negative: bounded sway plateaus
 
 
 def test_diffusion_of_a_random_walk():

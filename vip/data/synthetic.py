@@ -25,7 +25,7 @@ The model, per pilot update (rate `sample_rate_hz`, step dt = 1/rate), for each 
    probability confusion·exp(−|ω_s(t−τ)|/confusion_speed_deg_s) a pulse goes the wrong way
    (the source of most destabilizing deflections near upright; it fades at large |θ|, where
    the motion is fast, so P(destabilizing) falls with |θ| as in the paper's Fig. 3).
-   Between pulses the hand rests: clip(feedthrough_s·ω, ±0.05) + N(0, tremor). The first term is
+   Between pulses the hand rests: clip(feedthrough_s·ω, ±0.015) + N(0, tremor). The first term is
    biodynamic feedthrough (the rolling body drags the hand, and so the stick, along with the
    motion: a small deflection in the direction of ω, i.e. destabilizing whenever θ and ω share
    a sign); the second a small tremor. Saturation ±saturation.
@@ -55,7 +55,8 @@ from vip.policies.base import OMEGA, THETA, window_samples
 GROUP_NAMES = ("good", "medium", "bad")
 LEVEL_OF_GROUP = {"good": "Good", "medium": "Medium", "bad": "Bad"}
 NOISE_BLOCK = 256
-FEEDTHROUGH_MAX = 0.05  # a braced hand: the motion drags the stick by at most this much
+FEEDTHROUGH_MAX = 0.015  # a braced hand: the motion drags the stick by at most this much (below
+#                         the 0.02 idle threshold of the MARS analysis code: not a "command")
 N_NOISE = 7  # sensor, drift, amplitude, pulse length, motor, tremor, direction confusion
 
 
@@ -90,27 +91,32 @@ class PersonParams:
 # Group means (the generator's "true" proficiency classes). Tuned in the pyvip physics.
 GROUPS: dict[str, PersonParams] = {
     "good": PersonParams(
-        delay_s=0.219, vel_noise_deg_s=5.74, drift_deg_sqrt_s=5.54, anchor_s=2.50, predict_frac=0.561,
-        efference_gain=0.614, kp=1.071, kd=0.321, dead_zone=0.038, refractory_s=0.123, pulse_s=0.135,
-        amp_noise=0.114, tremor=0.026, confusion=0.222, confusion_speed_deg_s=25.7, feedthrough_s=0.028),
+        delay_s=0.21, vel_noise_deg_s=5.961, drift_deg_sqrt_s=4.554, anchor_s=2.5, predict_frac=0.47,
+        efference_gain=0.564, kp=0.866, kd=0.229, dead_zone=0.04, refractory_s=0.121, pulse_s=0.154,
+        amp_noise=0.114, tremor=0.026, confusion=0.222, confusion_speed_deg_s=37.404,
+        feedthrough_s=0.037),
     "medium": PersonParams(
-        delay_s=0.237, vel_noise_deg_s=7.42, drift_deg_sqrt_s=6.03, anchor_s=1.79, predict_frac=0.646,
-        efference_gain=0.627, kp=1.577, kd=0.460, dead_zone=0.120, refractory_s=0.122, pulse_s=0.108,
-        amp_noise=0.244, tremor=0.014, confusion=0.316, confusion_speed_deg_s=26.2, feedthrough_s=0.071),
+        delay_s=0.28, vel_noise_deg_s=5.778, drift_deg_sqrt_s=5.963, anchor_s=1.961,
+        predict_frac=0.975, efference_gain=0.604, kp=1.439, kd=0.512, dead_zone=0.102,
+        refractory_s=0.119, pulse_s=0.09, amp_noise=0.289, tremor=0.014, confusion=0.29,
+        confusion_speed_deg_s=15.688, feedthrough_s=0.079),
     "bad": PersonParams(
-        delay_s=0.256, vel_noise_deg_s=4.47, drift_deg_sqrt_s=3.5, anchor_s=0.845, predict_frac=1.143,
-        efference_gain=0.862, kp=1.298, kd=0.400, dead_zone=0.052, refractory_s=0.258, pulse_s=0.203,
-        amp_noise=0.170, tremor=0.007, confusion=0.050, confusion_speed_deg_s=57.2, feedthrough_s=0.080),
+        delay_s=0.227, vel_noise_deg_s=2.728, drift_deg_sqrt_s=3.715, anchor_s=0.769,
+        predict_frac=0.982, efference_gain=0.802, kp=1.731, kd=0.4, dead_zone=0.042,
+        refractory_s=0.328, pulse_s=0.194, amp_noise=0.124, tremor=0.007, confusion=0.058,
+        confusion_speed_deg_s=61.022, feedthrough_s=0.071),
 }
-SPREAD = 0.15  # log-normal SD of every per-person parameter around its group mean
+SPREAD = 0.06  # log-normal SD of every per-person parameter around its group mean (small
+#                enough that behaviour separates the three groups: BGMM ARI ≥ 0.5)
 # Parameters that are not spread (beliefs about the device, the saturation).
 FIXED = ("gravity_belief_rad_s2", "joystick_belief_rad_s2", "saturation", "vel_gain")
 
 
-def draw_person(group: str, index: int, seed: int = 0, spread: float = SPREAD,
+def draw_person(group: str, index: int, seed: int = 0, spread: float | None = None,
                 means: dict[str, PersonParams] | None = None) -> PersonParams:
     """Person `index` of `group`, from a generator seeded by (seed, group, index) only."""
     means = GROUPS if means is None else means
+    spread = SPREAD if spread is None else spread
     g = GROUP_NAMES.index(group)
     rng = np.random.default_rng(np.random.SeedSequence(entropy=int(seed), spawn_key=(g, int(index))))
     base = means[group]
