@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-12)
 export MLFLOW_DISABLE_TELEMETRY := true
 
 .DEFAULT_GOAL := help
-.PHONY: help setup smoke reproduce test test-slow bench ui clean
+.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
@@ -35,6 +35,15 @@ test: setup ## the fast test suite
 test-slow: setup ## the slow tests too (training at real budgets, full sweeps)
 	$(PY) -m pytest -q -m "slow or not slow"
 
+test-server: setup ## the tracking-server test (needs PostgreSQL: apt-get install -y postgresql)
+	$(PY) -m pytest -q -m server tests/test_scale_out.py
+
+server: setup ## MLflow tracking server (PostgreSQL backend, artifacts in outputs/) on http://127.0.0.1:5000
+	$(PY) -m vip.server start --root outputs --port 5000
+
+server-stop: ## stop the tracking server and its PostgreSQL
+	$(PY) -m vip.server stop --root outputs
+
 bench: setup ## engine benchmark: wall time vs network forward time
 	$(PY) benchmarks/engine.py
 
@@ -42,4 +51,5 @@ ui: setup ## MLflow UI on http://127.0.0.1:5000 for this store
 	MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false $(VENV)/bin/mlflow ui --backend-store-uri sqlite:///outputs/mlflow.db --host 127.0.0.1 --port 5000 --workers 1
 
 clean: ## delete generated outputs (the MLflow store, data, models, reports)
-	rm -rf outputs/runs outputs/multirun outputs/train outputs/train-multirun outputs/mlflow.db outputs/mlartifacts outputs/data outputs/reports
+	-test -x $(PY) && $(PY) -m vip.server stop --root outputs 2>/dev/null
+	rm -rf outputs/postgres outputs/server-artifacts outputs/mlflow-server.log outputs/tracking-server.json outputs/runs outputs/multirun outputs/train outputs/train-multirun outputs/mlflow.db outputs/mlartifacts outputs/data outputs/reports

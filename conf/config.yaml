@@ -10,7 +10,7 @@ defaults:
   - tracking: local
   - _self_
   - experiment: null           # experiments/*.yaml (`experiment=digital_twins`)
-  - override hydra/launcher: joblib
+  - override hydra/launcher: joblib2   # joblib, 2 workers; hydra/launcher=local|slurm for submitit
 
 # Rerun a cell even if the store already holds a FINISHED run with the same resume key.
 force: false
@@ -23,8 +23,6 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
-  launcher:
-    n_jobs: 2
   callbacks:
     mlflow:
       _target_: vip.tracking.SweepTracking

@@ -7,7 +7,7 @@ defaults:
   - tracking: local
   - _self_
   - experiment: null
-  - override hydra/launcher: joblib
+  - override hydra/launcher: joblib2   # joblib, 2 workers; hydra/launcher=local|slurm for submitit
 
 profile: quick                 # quick: minutes, for CI and trying things out; paper: the study's budgets
 seed: 0
@@ -20,8 +20,6 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
-  launcher:
-    n_jobs: 2
   callbacks:
     mlflow:
       _target_: vip.tracking.SweepTracking

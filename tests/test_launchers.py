@@ -16,9 +16,7 @@ CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "0"}
 SWEEP = ["-m", "experiment=smoke", "trial.seed=0,1", "trial.duration_s=5",
          "tracking.log_plots=false", "tracking.log_trials=false"]
-# conf/config.yaml sets hydra.launcher.n_jobs (joblib's worker count) for every launcher;
-# submitit rejects it, so the submitit launchers need it cancelled.
-SUBMITIT = ["hydra/launcher=local", "hydra.launcher.n_jobs=null"]
+SUBMITIT = ["hydra/launcher=local"]
 
 
 def sweep(cwd: Path, *extra: str) -> subprocess.CompletedProcess:
@@ -77,7 +75,7 @@ def test_slurm_config_renders_an_sbatch_job_array(tmp_path, monkeypatch):
     (fake_bin / "srun").chmod(0o755)
     monkeypatch.setenv("PATH", f"{fake_bin}{os.pathsep}{os.environ['PATH']}")
 
-    overrides = ["hydra/launcher=slurm", "hydra.launcher.n_jobs=null", "hydra.launcher.partition=cpu",
+    overrides = ["hydra/launcher=slurm", "hydra.launcher.partition=cpu",
                  "hydra.launcher.timeout_min=30", "hydra.launcher.array_parallelism=2"]
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose("config", overrides=overrides, return_hydra_config=True)

@@ -57,7 +57,7 @@ def test_four_concurrent_submitit_jobs_against_the_server(tracking_server, tmp_p
     env = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "0",
            "VIP_TRACKING_URI": tracking_server.uri}
     args = ["-m", "experiment=smoke", "trial.seed=0,1", "trial.duration_s=5", "tracking=server",
-            "hydra/launcher=local", "hydra.launcher.n_jobs=null", "tracking.log_plots=false"]
+            "hydra/launcher=local", "tracking.log_plots=false"]
     t0 = time.perf_counter()
     r = subprocess.run([sys.executable, "-m", "vip.run", *args], cwd=tmp_path, env=env,
                        capture_output=True, text=True, timeout=600)

@@ -7,6 +7,7 @@ jobs through the environment (`VIP_PARENT_RUN_ID`); each job logs a nested child
 """
 from __future__ import annotations
 
+import atexit
 import hashlib
 import json
 import os
@@ -101,6 +102,15 @@ def finished_run_with_key(experiment_id: str, key: str):
     return runs[0] if runs else None
 
 
+def _abandon_parent(run_id: str) -> None:
+    """At exit: a parent run whose sweep never reached its end (launcher error, Ctrl-C) is FAILED."""
+    if os.environ.get(PARENT_ENV) == run_id:
+        try:
+            MlflowClient().set_terminated(run_id, "FAILED")
+        except Exception:  # the store may be gone; nothing more to do at exit
+            pass
+
+
 class SweepTracking(Callback):
     """Hydra callback: create store + experiment and a parent run before any job starts."""
 
@@ -117,6 +127,7 @@ class SweepTracking(Callback):
                                               "vip.git_commit": git_commit(), "vip.sweep_dir": sweep_dir})
         os.environ[PARENT_ENV] = run.info.run_id
         os.environ[SWEEP_ENV] = sweep_id
+        atexit.register(_abandon_parent, run.info.run_id)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         run_id = os.environ.pop(PARENT_ENV, None)

@@ -1,8 +1,7 @@
 # submitit's local executor: every job of the sweep is a separate Python process on this machine,
 # all started at once (there is no parallelism limit; keep local sweeps small).
-#   python -m vip.run -m experiment=smoke hydra/launcher=local hydra.launcher.n_jobs=null
-# (`hydra.launcher.n_jobs=null` cancels the joblib worker count that conf/config.yaml sets for
-# every launcher; submitit rejects any other value.) Same keys as Hydra's `submitit_local`.
+#   python -m vip.run -m experiment=smoke hydra/launcher=local
+# Same keys as Hydra's `submitit_local`.
 _target_: hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher
 submitit_folder: ${hydra.sweep.dir}/.submitit/%j   # per-job pickles and logs; %j = the job's PID
 timeout_min: 60                # a job is killed after this many minutes
@@ -13,4 +12,3 @@ mem_gb: null
 nodes: 1
 name: ${hydra.job.name}
 stderr_to_stdout: false
-n_jobs: null                   # joblib-only; must stay null here

@@ -1,8 +1,7 @@
 # SLURM through submitit: the sweep becomes one job array, one array task per cell.
-#   python -m vip.run -m experiment=smoke hydra/launcher=slurm hydra.launcher.n_jobs=null \
+#   python -m vip.run -m experiment=smoke hydra/launcher=slurm \
 #       hydra.launcher.partition=cpu hydra.launcher.timeout_min=30 hydra.launcher.array_parallelism=64
-# (`hydra.launcher.n_jobs=null` cancels the joblib worker count that conf/config.yaml sets for
-# every launcher; submitit rejects any other value.) Same keys as Hydra's `submitit_slurm`; run
+# Same keys as Hydra's `submitit_slurm`; run
 # the command on a login node, from a checkout and venv that the compute nodes can see.
 _target_: hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher
 submitit_folder: ${hydra.sweep.dir}/.submitit/%j   # sbatch script, logs and pickles (must be on a shared filesystem)
@@ -32,4 +31,3 @@ additional_parameters: {}      # any other sbatch option, e.g. {mail-type: END, 
 setup:                         # shell lines run in the sbatch script before the job starts
   - export MLFLOW_DISABLE_TELEMETRY=true
   - export OMP_NUM_THREADS=1
-n_jobs: null                   # joblib-only; must stay null here
