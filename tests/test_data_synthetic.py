@@ -78,3 +78,28 @@ def test_bad_people_crash_more_than_good_people():
               n=8, duration_s=30.0)
     assert good.crash.sum() < bad.crash.sum()
     assert good.crash.sum() > 0  # disoriented people crash sometimes
+
+
+def test_calibration_checks_detect_failures():
+    from vip.data import calibration as cal
+    import pandas as pd
+    probs = {g: pd.DataFrame({"theta_lo_deg": [0, 5, 10], "theta_hi_deg": [5, 10, 15], "n": [500] * 3,
+                              "p_destab": [0.3, 0.2, 0.1], "p_corrective": [0.6, 0.7, 0.8]})
+             for g in synthetic.GROUP_NAMES}
+    assert all(cal.checks(cal.PAPER.copy(), probs).values())
+    worse = cal.PAPER.copy()
+    worse.loc["good", "crashes"] = 30.0  # out of band and out of order
+    probs["bad"]["p_destab"] = [0.1, 0.2, 0.3]
+    result = cal.checks(worse, probs)
+    assert not result["order Good < Medium < Bad: crashes"]
+    assert not result["good: every metric within ±35% of the paper"]
+    assert not result["bad: P(destabilizing) falls as |θ| grows"]
+    assert result["medium: every metric within ±35% of the paper"]
+
+
+@pytest.mark.slow
+def test_population_reproduces_table_1(tmp_path):
+    from vip.data import calibration as cal
+    result = cal.report(seed=0, out_dir=tmp_path)
+    assert all(result["checks"].values()), result["checks"]
+    assert (tmp_path / "population.md").exists()

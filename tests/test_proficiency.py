@@ -45,3 +45,16 @@ def test_labels_and_ari(quick_frame):
     assert proficiency.agreement(truth.reindex(pred.index), truth) == 1.0
     shuffled = pd.Series(np.roll(truth.reindex(pred.index).to_numpy(), 1), index=pred.index)
     assert proficiency.agreement(shuffled, truth) < 1.0
+
+
+@pytest.mark.slow
+def test_bgmm_recovers_the_true_groups_on_the_full_population(tmp_path):
+    from tests.test_data_generate import CONF
+    from hydra import compose, initialize_config_dir
+    with initialize_config_dir(config_dir=CONF, version_base=None):
+        cfg = compose("generate", overrides=[f"out_dir={tmp_path}"])
+    generate.generate(cfg)
+    frame = loaders.load(tmp_path / "mars" / "data_all.csv")
+    pred = proficiency.label(proficiency.person_features(frame, rate_hz=50.0))
+    truth = loaders.load_proficiency(tmp_path / "mars" / "overall_proficiency.csv")
+    assert proficiency.agreement(pred, truth) >= 0.5

@@ -34,8 +34,12 @@ Per-person parameters are drawn around the group means of `GROUPS` (each paramet
 log-normal spread `spread` around its mean, seeded by (population seed, group, person)); the
 same table and its units are in conf/pilot/human_*.yaml. The group means were tuned so that, in
 the pyvip physics, the groups reproduce the paper's Table 1 MARS column (see
-`python -m vip.data.calibration`). Good: short delay, accurate prediction, short pulses, little
-drift; Bad: long delay, weak prediction and efference copy, long pulses, much drift.
+`python -m vip.data.calibration`). They come from a search against Table 1, not from a
+physiological fit, and differ mainly in over-correction: Good people use small gains and short
+pulses (kp 0.87, 0.15 s), Bad people twice the gain, longer pulses and a long refractory period
+(kp 1.73, 0.19 s, 0.33 s) with more feedthrough; Medium people have the longest delay (0.28 s)
+and the most direction confusion. The per-person spread is small (`SPREAD`) so that behaviour
+separates the groups (as the real proficiency clusters do).
 
 Policy protocol: a stateful batch policy. Run-time randomness (sensor, drift, motor noise,
 pulse lengths) comes only from the per-trial generators given to `reset()`, drawn in blocks of
