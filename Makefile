@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-12)
 export MLFLOW_DISABLE_TELEMETRY := true
 
 .DEFAULT_GOAL := help
-.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop clean
+.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
@@ -43,6 +43,13 @@ server: setup ## MLflow tracking server (PostgreSQL backend, artifacts in output
 
 server-stop: ## stop the tracking server and its PostgreSQL
 	$(PY) -m vip.server stop --root outputs
+
+hitl-sim: setup ## the human-subject study without people: 4 synthetic participants, both sessions, fine-tuning, report
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m vip.hitl_sim
+	$(PY) -m vip.report study=human_ai
+
+play: setup ## interactive VIP for a person (joystick or arrow keys)
+	$(PY) -m vip.play
 
 bench: setup ## engine benchmark: wall time vs network forward time
 	$(PY) benchmarks/engine.py

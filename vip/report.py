@@ -275,7 +275,7 @@ def _hydra_main(cfg: DictConfig):
     if c.get("study") == "human_ai":
         from vip.study_report import human_ai_report
 
-        return human_ai_report(c["human_ai_root"], c["out_dir"])
+        return human_ai_report(c["human_ai_root"], str(Path(c["out_dir"]) / "human_ai"))
     return build(c)
 
 
