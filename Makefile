@@ -4,11 +4,14 @@ PYTHON ?= python3.11
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PROFILE ?= quick
+# synthetic population: full (34 + 31 people, ~40 s) or quick (a few people, for tests)
+DATA_SIZE ?= full
+MARS_DATA := outputs/data/mars/data_all.csv
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-12)
 export MLFLOW_DISABLE_TELEMETRY := true
 
 .DEFAULT_GOAL := help
-.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play clean
+.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
@@ -23,6 +26,15 @@ $(STAMP): pyproject.toml
 	@rm -f $(VENV)/.installed-* && touch $@
 
 setup: $(STAMP) ## create .venv and install vip with its pinned dependencies
+
+$(MARS_DATA): | $(STAMP)
+	$(PY) -m vip.data.generate size=$(DATA_SIZE)
+
+data: $(MARS_DATA) ## synthetic MARS + VIP populations in the published schema (skipped if present)
+
+data-report: data ## calibration of the synthetic population vs the paper's Table 1, BGMM proficiency labels
+	$(PY) -m vip.data.calibration
+	$(PY) -m vip.data.proficiency outputs/data/mars/data_all.csv outputs/data/mars/overall_proficiency.csv
 
 smoke: setup ## the analytic baselines: PD pilot solo and with a PD assistant, 3 seeds, 2 workers
 	$(PY) -m vip.run -m experiment=smoke
@@ -51,8 +63,9 @@ hitl-sim: setup ## the human-subject study without people: 4 synthetic participa
 play: setup ## interactive VIP for a person (joystick or arrow keys)
 	$(PY) -m vip.play
 
-bench: setup ## engine benchmark: wall time vs network forward time
+bench: setup ## benchmarks: engine (wall vs network forward time), data generation
 	$(PY) benchmarks/engine.py
+	$(PY) benchmarks/data_generation.py
 
 ui: setup ## MLflow UI on http://127.0.0.1:5000 for this store
 	MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false $(VENV)/bin/mlflow ui --backend-store-uri sqlite:///outputs/mlflow.db --host 127.0.0.1 --port 5000 --workers 1
