@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import sys
+from pathlib import Path
 from typing import Callable
 
 from hydra import compose, initialize_config_dir
@@ -62,6 +63,17 @@ def _first_line(e: Exception, base=None) -> str:
     return msg
 
 
+def _with_options(msg: str, conf_dir: str) -> str:
+    """For "You must specify 'group'": list the group's options, nested folders included."""
+    if "You must specify" not in msg or "'" not in msg:
+        return msg
+    group = msg.split("'")[1]
+    root = Path(conf_dir) / group
+    options = sorted(str(p.relative_to(root).with_suffix("")) for p in root.rglob("*.yaml"))
+    head = msg.split("; available options")[0]
+    return f"{head}; available options: {', '.join(options)}" if options else head
+
+
 def split_args(argv: list[str]) -> tuple[list[str], bool, bool]:
     """(overrides, multirun, informational) from a Hydra command line."""
     overrides, multirun, info = [], False, False
@@ -109,7 +121,10 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
     base = None
     try:
         with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
-            base = compose(config_name=config_name)
+            try:  # only used to list the known keys in error messages
+                base = compose(config_name=config_name)
+            except (HydraException, OmegaConfBaseException):
+                base = None
             combos = expand(overrides) if multirun else [overrides]
             checked = 0
             for combo in combos:
@@ -131,6 +146,6 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
     except ConfigError:
         raise
     except (HydraException, OmegaConfBaseException, ValueError, KeyError) as e:
-        raise ConfigError(_first_line(e, base)) from None
+        raise ConfigError(_with_options(_first_line(e, base), conf_dir)) from None
     finally:
         GlobalHydra.instance().clear()
