@@ -11,6 +11,7 @@ defaults:
 
 profile: quick                 # quick: minutes, for CI and trying things out; paper: the study's budgets
 seed: 0
+force: false                   # retrain even if a FINISHED run with the same config exists
 
 hydra:
   run:

@@ -34,6 +34,17 @@ def validate_train(cfg: DictConfig):
     return c
 
 
+def data_fingerprint(data: dict) -> dict:
+    """(size, mtime) of every data file the config names: regenerated data means retraining."""
+    out = {}
+    for source, section in data.items():
+        for key, value in (section.items() if isinstance(section, dict) else []):
+            if key.endswith("path") and value and Path(str(value)).is_file():
+                st = Path(str(value)).stat()
+                out[f"{source}.{key}"] = [st.st_size, st.st_mtime_ns]
+    return out
+
+
 def train(cfg: DictConfig) -> dict:
     import mlflow
 
@@ -43,10 +54,19 @@ def train(cfg: DictConfig) -> dict:
     exp_id = tracking.prepare_store(c["tracking"])
     parent = os.environ.get(tracking.PARENT_ENV)
     trainer = resolve_target(c["model"]["trainer"], "model.trainer")
+    key = tracking.resume_key({**{k: c.get(k) for k in ("model", "data", "physics", "profile", "seed")},
+                               "data_files": data_fingerprint(c.get("data") or {})})
+    name = c["model"]["name"]
+    if not c.get("force", False):
+        done = tracking.finished_run_with_key(exp_id, key)
+        if done is not None:
+            print(f"[vip] train/{name}: already trained with this config (run {done.info.run_id}); "
+                  "skipped (force=true retrains)")
+            return {"skipped": done.info.run_id}
     mlflow.end_run()
-    with mlflow.start_run(experiment_id=exp_id, run_name=f"train/{c['model']['name']}",
+    with mlflow.start_run(experiment_id=exp_id, run_name=f"train/{name}",
                           parent_run_id=parent, nested=parent is not None,
-                          tags={"vip.kind": "train", "vip.model": c["model"]["name"],
+                          tags={"vip.kind": "train", "vip.model": name, "vip.resume_key": key,
                                 "vip.profile": c["profile"], "vip.git_commit": tracking.git_commit()}) as run:
         mlflow.log_params(tracking.flatten(c))
         try:
