@@ -219,6 +219,14 @@ def train(overrides: list[str]) -> dict:
     out = vip_train.train(cfg)
     if not out or "failed" in out:
         raise RuntimeError(f"training failed: {' '.join(overrides)}")
+    if "skipped" in out:  # already trained with this config and data: reuse that run's model
+        from mlflow.tracking import MlflowClient
+
+        client = MlflowClient()
+        run = client.get_run(out["skipped"])
+        name = run.data.tags["vip.registered_name"]
+        mv = client.search_model_versions(f"name = '{name}' and run_id = '{run.info.run_id}'")[0]
+        out = {"registered_name": name, "version": str(mv.version), **run.data.metrics}
     return out
 
 
