@@ -11,7 +11,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-12)
 export MLFLOW_DISABLE_TELEMETRY := true
 
 .DEFAULT_GOAL := help
-.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report clean
+.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report models pilots grid report clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
@@ -39,7 +39,21 @@ data-report: data ## calibration of the synthetic population vs the paper's Tabl
 smoke: setup ## the analytic baselines: PD pilot solo and with a PD assistant, 3 seeds, 2 workers
 	$(PY) -m vip.run -m experiment=smoke
 
-reproduce: setup smoke ## the main job end to end (PROFILE=quick|paper), each step skipping what is built
+models: data ## train and register the DL zoo, the five RL/imitation assistants, the crash predictor
+	$(PY) -m vip.train -m experiment=dl_zoo profile=$(PROFILE)
+	$(PY) -m vip.train -m experiment=rl_zoo profile=$(PROFILE)
+	$(PY) -m vip.train model=crash/gru profile=$(PROFILE)
+
+pilots: models ## pick the MARS twins by k-means, train the VIP twins and the Good assistant instance
+	$(PY) -m vip.select_pilots --profile $(PROFILE)
+
+grid: ## the digital-twins study: 6 pilots × (21 assistants + solo), 3 × 30-s trials per cell
+	$(PY) -m vip.run -m experiment=digital_twins
+
+report: ## Table 1, Table 3, statistics, ranking and figures from the MLflow store → outputs/reports/
+	$(PY) -m vip.report
+
+reproduce: setup data models pilots grid report ## the main job end to end (PROFILE=quick|paper), each step skipping what is built
 
 test: setup ## the fast test suite
 	$(PY) -m pytest -q
