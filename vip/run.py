@@ -157,6 +157,45 @@ def _log_cell(client, run_id, cfg, log, frame, per_trial, agg, timings, tracking
         mlflow.log_artifacts(str(tmp))
 
 
+class ModelCheck:
+    """Collects the registered models a sweep names (while validating) and checks them at once."""
+
+    def __init__(self):
+        self.refs: dict[str, str | None] = {}
+        self.tracking: dict | None = None
+
+    def __call__(self, cfg) -> RunConfig:
+        rc = validate(cfg)
+        self.tracking = rc.tracking
+        sections = [rc.pilot, rc.assistant, {"_target_": rc.crash_predictor.target, **rc.crash_predictor.kwargs}]
+        for s in sections:
+            model = s.get("model")
+            if s.get("_target_") and isinstance(model, str) and model:
+                self.refs.setdefault(model, s.get("train_command") or _train_hint(s["_target_"], model))
+        return rc
+
+    def check(self) -> None:
+        """Fail before anything runs if a named model is not in the registry."""
+        if not self.refs or self.tracking is None:
+            return
+        from vip import registry, tracking
+
+        tracking.prepare_store(self.tracking)
+        for model, hint in self.refs.items():
+            try:
+                registry.resolve(model, hint)
+            except registry.ModelNotRegistered as e:
+                fail("vip.run", str(e))
+
+
+def _train_hint(target: str, model: str) -> str | None:
+    """The builder module's own `train_command(model)`, if it has one."""
+    import importlib
+
+    fn = getattr(importlib.import_module(target.rpartition(".")[0]), "train_command", None)
+    return fn(model) if callable(fn) else None
+
+
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="config")
 def _hydra_main(cfg: DictConfig):
     return run_cell(cfg)
@@ -165,10 +204,12 @@ def _hydra_main(cfg: DictConfig):
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
+    models = ModelCheck()
     try:
-        preflight(CONF_DIR, "config", argv, validate)
+        preflight(CONF_DIR, "config", argv, models)
     except ConfigError as e:
         fail("vip.run", str(e))
+    models.check()
     sys.argv = [sys.argv[0], *argv]
     _hydra_main()
     exit_on_failed_jobs("vip.run")

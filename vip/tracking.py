@@ -10,6 +10,7 @@ from __future__ import annotations
 import atexit
 import hashlib
 import json
+import logging
 import os
 import subprocess
 from functools import lru_cache
@@ -25,6 +26,8 @@ PARENT_ENV = "VIP_PARENT_RUN_ID"
 LAST_SWEEP: dict = {}  # filled by SweepTracking.on_multirun_end: parent run id and child status counts
 SWEEP_ENV = "VIP_SWEEP_ID"
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
+for _noisy in ("mlflow.store.db.utils", "alembic", "alembic.runtime.migration"):
+    logging.getLogger(_noisy).setLevel(logging.WARNING)  # store creation/migration chatter
 
 
 def absolute_uri(uri: str) -> str:
