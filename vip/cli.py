@@ -44,6 +44,25 @@ def exit_on_failed_jobs(prog: str) -> None:
         raise SystemExit(1)
 
 
+def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[], object],
+            validate: Callable[[object], object], argv: list[str] | None = None,
+            after_preflight: Callable[[], None] | None = None) -> None:
+    """Validate every job of the command line, then hand it to Hydra; exit 1 if any job FAILED.
+
+    `+experiment=x` is accepted as a synonym of `experiment=x` (the group is in the defaults list)."""
+    argv = sys.argv[1:] if argv is None else argv
+    argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
+    try:
+        preflight(conf_dir, config_name, argv, validate)
+    except ConfigError as e:
+        fail(prog, str(e))
+    if after_preflight is not None:
+        after_preflight()
+    sys.argv = [sys.argv[0], *argv]
+    hydra_main()
+    exit_on_failed_jobs(prog)
+
+
 def _first_line(e: Exception, base=None) -> str:
     """One line for a Hydra/OmegaConf composition error, with the options or keys that exist."""
     lines = [l.strip() for l in str(e).strip().splitlines() if l.strip()]

@@ -15,8 +15,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from vip.cli import exit_on_failed_jobs, fail, preflight
-from vip.config import ConfigError, RunConfig, build_policy, to_container, validate
+from vip.cli import fail, run_app
+from vip.config import RunConfig, build_policy, to_container, validate
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
@@ -202,17 +202,8 @@ def _hydra_main(cfg: DictConfig):
 
 
 def main(argv: list[str] | None = None) -> None:
-    argv = sys.argv[1:] if argv is None else argv
-    argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
     models = ModelCheck()
-    try:
-        preflight(CONF_DIR, "config", argv, models)
-    except ConfigError as e:
-        fail("vip.run", str(e))
-    models.check()
-    sys.argv = [sys.argv[0], *argv]
-    _hydra_main()
-    exit_on_failed_jobs("vip.run")
+    run_app("vip.run", CONF_DIR, "config", _hydra_main, models, argv, after_preflight=models.check)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from vip.cli import exit_on_failed_jobs, fail, preflight
+from vip.cli import run_app
 from vip.config import ConfigError, resolve_target, to_container
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
@@ -88,15 +88,7 @@ def _hydra_main(cfg: DictConfig):
 
 
 def main(argv: list[str] | None = None) -> None:
-    argv = sys.argv[1:] if argv is None else argv
-    argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
-    try:
-        preflight(CONF_DIR, "train", argv, validate_train)
-    except ConfigError as e:
-        fail("vip.train", str(e))
-    sys.argv = [sys.argv[0], *argv]
-    _hydra_main()
-    exit_on_failed_jobs("vip.train")
+    run_app("vip.train", CONF_DIR, "train", _hydra_main, validate_train, argv)
 
 
 if __name__ == "__main__":
