@@ -130,6 +130,29 @@ def expand(overrides: list[str]) -> list[list[str]]:
     return [list(c) for c in itertools.product(*axes)] if axes else [[]]
 
 
+def _compose_for_sweep(conf_dir: str, config_name: str, combo: list[str], multirun: bool):
+    """Compose one command-line combination. In a multirun, a mandatory group (`model: ???`) may
+    be filled only by the experiment's `hydra.sweeper.params`: then compose with a stand-in option
+    just to read those params — every job is composed again with its real values afterwards."""
+    try:
+        return compose(config_name=config_name, overrides=combo, return_hydra_config=True)
+    except HydraException as e:
+        msg = str(e)
+        if not multirun or "You must specify" not in msg:
+            raise
+        group = msg.split("'")[1]
+        options = sorted((Path(conf_dir) / group).rglob("*.yaml"))
+        if not options:
+            raise
+        stand_in = options[0].relative_to(Path(conf_dir) / group).with_suffix("")
+        cfg = compose(config_name=config_name, overrides=combo + [f"{group}={stand_in}"],
+                      return_hydra_config=True)
+        params = OmegaConf.select(cfg, "hydra.sweeper.params") or {}
+        if group not in {str(k).lstrip("+~") for k in params}:
+            raise e
+        return cfg
+
+
 def preflight(conf_dir: str, config_name: str, argv: list[str],
               validate: Callable[[object], object]) -> int:
     """Compose + validate every job of the command line; returns the number of jobs."""
@@ -147,7 +170,7 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
             combos = expand(overrides) if multirun else [overrides]
             checked = 0
             for combo in combos:
-                cfg = compose(config_name=config_name, overrides=combo, return_hydra_config=True)
+                cfg = _compose_for_sweep(conf_dir, config_name, combo, multirun)
                 sweep_params = OmegaConf.select(cfg, "hydra.sweeper.params") if multirun else None
                 extra = [[]]
                 if sweep_params:
