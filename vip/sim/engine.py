@@ -119,6 +119,7 @@ def simulate(
     alarm = np.zeros(B, dtype=bool)
     assist_hist = np.zeros((B, N))
     follower = SuggestionFollower(B, trial.acceptance_prob, p.dt_s)
+    pilot_only = np.full(B, ACTOR_PILOT, dtype=np.int8)
     gate = crash_gate.gate if crash_gate is not None else GateParams()
     gated = crash_gate is not None and crash_gate.evaluate == "gated"
     safe_rad, danger_rad = np.radians(gate.safe_deg), np.radians(gate.danger_deg)
@@ -149,7 +150,7 @@ def simulate(
             d, actor = follower.execute(n, trig, pilot_out, assist_hist, accept_u[:, n], noise[:, n], tau[:, n])
             d = physics.clip_unit(d)
         else:
-            d, actor = pilot_out, np.full(B, ACTOR_PILOT, dtype=np.int8)
+            d, actor = pilot_out, pilot_only
         destab = physics.is_destabilizing(theta, omega, d)
         log.record(n, theta, omega, d, actor, pilot_out, assist_out if assistant is not None else np.nan,
                    destab, prob, trig)

@@ -102,5 +102,4 @@ def draw_reset_theta(p: PhysicsParams, rng: np.random.Generator, size=None) -> n
 
 def is_destabilizing(theta: np.ndarray, omega: np.ndarray, d: np.ndarray) -> np.ndarray:
     """Paper definition: a non-zero deflection whose sign equals that of θ and of ω."""
-    sd = np.sign(d)
-    return (sd != 0) & (sd == np.sign(theta)) & (sd == np.sign(omega))
+    return (d * theta > 0) & (d * omega > 0)  # same sign as θ and as ω (so d, θ, ω all ≠ 0)

@@ -26,6 +26,7 @@ redrawn each frame) are not reproduced.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,10 +46,10 @@ class GateParams:
 
 def triggered(theta_rad: np.ndarray, alarm: np.ndarray | None, gate: GateParams) -> np.ndarray:
     a = np.abs(theta_rad)
-    beyond_safe = a > np.radians(gate.safe_deg)
+    beyond_safe = a > math.radians(gate.safe_deg)
     if alarm is None:
         return beyond_safe
-    return (alarm & beyond_safe) | (a > np.radians(gate.danger_deg))
+    return (alarm & beyond_safe) | (a > math.radians(gate.danger_deg))
 
 
 class SuggestionFollower:
@@ -64,6 +65,7 @@ class SuggestionFollower:
         self.start = np.zeros(n_trials, dtype=np.int64)
         self.delay = np.zeros(n_trials, dtype=np.int64)
         self.rows = np.arange(n_trials)
+        self.pilot_only = np.full(n_trials, ACTOR_PILOT, dtype=np.int8)
 
     def end_episode(self, rows: np.ndarray) -> None:
         """After a crash/reset the running episode ends (a new one starts when triggered again)."""
@@ -80,6 +82,9 @@ class SuggestionFollower:
         tau_s: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Executed deflection (before clipping) and actor code for step n of every trial."""
+        if not trig.any():  # the common case: nobody needs help
+            self.prev_triggered = trig
+            return pilot, self.pilot_only
         new = trig & ~self.prev_triggered
         if new.any():
             self.start[new] = n
@@ -87,7 +92,7 @@ class SuggestionFollower:
         self.prev_triggered = trig
         follow = trig & (n - self.start >= self.delay) & (accept_u < self.p)
         if not follow.any():
-            return pilot, np.full(pilot.shape, ACTOR_PILOT, dtype=np.int8)
+            return pilot, self.pilot_only
         issued = np.clip(n - self.delay, 0, None)
         suggestion = assistant_history[self.rows, issued] + noise
         d = np.where(follow, suggestion, pilot)
