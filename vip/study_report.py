@@ -26,7 +26,6 @@ CSV tables and a figure to `out`:
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +34,7 @@ from scipy import stats
 
 from vip import metrics
 from vip.play import store
+from vip.tables import markdown
 
 FOLLOW_WINDOW_S = 0.45
 DIFF_METRICS = ("crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean_abs_omega_deg_s",
@@ -236,21 +236,6 @@ def difference_figure(diff: pd.DataFrame, path: Path) -> None:
 # ---------------------------------------------------------------------------------------------
 # The report
 
-def _md(df: pd.DataFrame, floatfmt: str = ".3f") -> str:
-    if df is None or not len(df):
-        return "_(no data)_\n"
-    cols = list(df.columns)
-    lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "---|" * len(cols)]
-    for _, r in df.iterrows():
-        cells = []
-        for c in cols:
-            v = r[c]
-            cells.append(format(v, floatfmt) if isinstance(v, (float, np.floating)) and not math.isnan(v)
-                         else ("" if isinstance(v, float) and math.isnan(v) else str(v)))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
 def human_ai_report(root_dir, out_dir) -> dict:
     """Write the study's tables, figure and report.md; returns their paths and headline numbers."""
     root, out = Path(root_dir), Path(out_dir)
@@ -281,14 +266,14 @@ def human_ai_report(root_dir, out_dir) -> dict:
     mean_diff = diff.groupby(["session", "task", "assistant"])[list(DIFF_METRICS)].mean().reset_index() if len(diff) else diff
     md = [f"# Human-subject study report ({root})\n",
           f"{df['participant'].nunique()} participants, {len(df)} participant-task rows.\n",
-          "## Score (paper Eq. 2) per participant and task\n", _md(df[[c for c in score_cols if c in df]]),
-          "## Wilcoxon signed-rank tests of the score\n", _md(wil),
+          "## Score (paper Eq. 2) per participant and task\n", markdown(df[[c for c in score_cols if c in df]], digits=3, index=False) + "\n",
+          "## Wilcoxon signed-rank tests of the score\n", markdown(wil, digits=3, index=False) + "\n",
           f"## Suggestion following ({int(FOLLOW_WINDOW_S * 1000)}-ms window applied)\n",
           f"Overall follow rate (non-catch trials): {overall_follow:.3f}; in catch trials (random arrows): "
-          f"{catch_follow:.3f}.\n\n", _md(fol),
-          "## Coaching disagreements per assistant (per trial)\n", _md(dis),
-          "## Survey\n", _md(sur),
-          "## Assisted − solo (same session), mean over participants\n", _md(mean_diff),
+          f"{catch_follow:.3f}.\n\n", markdown(fol, digits=3, index=False) + "\n",
+          "## Coaching disagreements per assistant (per trial)\n", markdown(dis, digits=3, index=False) + "\n",
+          "## Survey\n", markdown(sur, digits=3, index=False) + "\n",
+          "## Assisted − solo (same session), mean over participants\n", markdown(mean_diff, digits=3, index=False) + "\n",
           "![differences](differences.png)\n" if len(diff) else ""]
     paths["report_md"] = out / "report.md"
     paths["report_md"].write_text("\n".join(md))

@@ -13,13 +13,16 @@ def _fmt(v, digits: int) -> str:
     return str(v)
 
 
-def markdown(df: pd.DataFrame, digits: int = 2) -> str:
-    """A GitHub-flavoured Markdown table of df (index included; MultiIndex columns joined by ' ')."""
+def markdown(df: pd.DataFrame | None, digits: int = 2, index: bool = True) -> str:
+    """A GitHub-flavoured Markdown table of df (MultiIndex columns joined by ' ')."""
+    if df is None or not len(df):
+        return "_(no data)_"
     cols = [" ".join(map(str, c)) if isinstance(c, tuple) else str(c) for c in df.columns]
-    head = [str(df.index.name or "")] + cols
+    head = ([str(df.index.name or "")] if index else []) + cols
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
     for idx, row in df.iterrows():
-        lines.append("| " + " | ".join([str(idx)] + [_fmt(v, digits) for v in row]) + " |")
+        lead = [str(idx)] if index else []
+        lines.append("| " + " | ".join(lead + [_fmt(v, digits) for v in row]) + " |")
     return "\n".join(lines)
 
 

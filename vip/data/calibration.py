@@ -28,6 +28,7 @@ import pandas as pd  # noqa: E402
 from vip import metrics, plots  # noqa: E402
 from vip.data import generate, synthetic  # noqa: E402
 from vip.sim.engine import TrialParams, simulate  # noqa: E402
+from vip.tables import markdown
 
 # Paper Table 1, MARS column (crashes summed over 3 × 30 s, the rest 3-trial means).
 PAPER = pd.DataFrame(
@@ -133,15 +134,6 @@ def plot_probabilities(probs: dict[str, pd.DataFrame], path: Path) -> Path:
     return path
 
 
-def _md_table(df: pd.DataFrame, fmt: str = "{:.1f}") -> str:
-    cols = [str(c) for c in df.columns]
-    lines = ["| | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
-    for idx, row in df.iterrows():
-        lines.append(f"| {idx} | " + " | ".join(fmt.format(v) if isinstance(v, (float, np.floating)) else str(v)
-                                                 for v in row) + " |")
-    return "\n".join(lines)
-
-
 def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = None) -> dict:
     out = Path(out_dir)
     fig_dir = out / "population"
@@ -165,15 +157,15 @@ def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = 
     side.columns = [f"{m} {k}" for m, k in side.columns]
     prob_lines = []
     for g, p in probs.items():
-        prob_lines.append(f"**{g}**\n\n" + _md_table(p.set_index("theta_lo_deg").round(3), "{:.3f}"))
+        prob_lines.append(f"**{g}**\n\n" + markdown(p.set_index("theta_lo_deg").round(3), digits=3))
     text = "\n\n".join([
         "# Synthetic population vs the paper (Table 1, MARS column)",
         f"Seed {seed}. Every MARS-population person (9 Good / 17 Medium / 8 Bad) solo in the VIP, "
         "pyvip physics, 3 × 30 s each; crashes summed over the 3 trials, other metrics 3-trial means, "
         "then averaged over the group's people.",
-        _md_table(side.T, "{:.1f}"),
+        markdown(side.T, digits=1),
         "## Checks\n\n" + "\n".join(f"- [{'x' if v else ' '}] {k}" for k, v in result.items()),
-        "## MARS physics (k_g 600 °/s²), same people, 3 × 100 s each\n\n" + _md_table(mars_table),
+        "## MARS physics (k_g 600 °/s²), same people, 3 × 100 s each\n\n" + markdown(mars_table, digits=1),
         f"## P(destabilizing) and P(corrective) vs |θ| (among commands, |d| ≥ {IDLE_ABS_D})\n\n" + "\n\n".join(prob_lines),
         "## Figures\n\n" + "\n".join(f"![{f.stem}](population/{f.name})" for f in figures),
     ]) + "\n"
