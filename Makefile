@@ -11,7 +11,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-12)
 export MLFLOW_DISABLE_TELEMETRY := true
 
 .DEFAULT_GOAL := help
-.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report models pilots grid report clean
+.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report models pilots grid grid-full report clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
@@ -49,6 +49,11 @@ pilots: models ## pick the MARS twins by k-means, train the VIP twins and the Go
 
 grid: ## the digital-twins study: 6 pilots × (21 assistants + solo), 3 × 30-s trials per cell
 	$(PY) -m vip.run -m experiment=digital_twins
+
+grid-full: ## the appendix grid (26 assistants): trains the five extra DL assistants, then runs it
+	$(PY) -m vip.train -m experiment=dl_zoo_extra profile=$(PROFILE)
+	$(PY) -m vip.train model=dl/mlp model.subset=good model.window_s=0 profile=$(PROFILE)
+	$(PY) -m vip.run -m experiment=digital_twins_full
 
 report: ## Table 1, Table 3, statistics, ranking and figures from the MLflow store → outputs/reports/
 	$(PY) -m vip.report
