@@ -22,7 +22,7 @@ from omegaconf.errors import OmegaConfBaseException
 from vip.config import ConfigError
 
 HYDRA_FLAGS_WITH_VALUE = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
-                          "--experimental-rerun", "--info", "-i"}
+                          "--experimental-rerun", "--info", "-i", "--cfg", "-c", "--package", "-p"}
 MAX_COMBINATIONS = 2000
 
 
@@ -103,12 +103,11 @@ def split_args(argv: list[str]) -> tuple[list[str], bool, bool]:
             continue
         if a in ("-m", "--multirun"):
             multirun = True
-        elif a in ("--help", "-h", "--hydra-help", "--version", "--cfg", "-c", "--resolve",
-                   "--shell-completion", "-sc", "--package", "-p") or a.startswith("--cfg"):
+        elif a in ("--help", "-h", "--hydra-help", "--version", "--resolve", "--shell-completion", "-sc"):
             info = True
         elif a in HYDRA_FLAGS_WITH_VALUE:
             skip = True
-            info = info or a in ("--info", "-i")
+            info = info or a in ("--info", "-i", "--cfg", "-c", "--package", "-p")
         elif a.startswith("-"):
             continue
         else:

@@ -1,0 +1,50 @@
+"""Preflight: every job of a sweep is composed and validated before anything runs."""
+import pandas as pd
+import pytest
+
+from vip.cli import expand, preflight, split_args
+from vip.config import ConfigError, validate
+from vip.run import CONF_DIR
+from vip.tables import latex, markdown
+from vip.train import validate_train
+
+
+@pytest.mark.parametrize("app, argv, jobs", [
+    ("config", ["-m", "experiment=smoke"], 6),
+    ("config", ["-m", "experiment=smoke", "trial.seed=4"], 2),  # a command-line value wins over the sweep's
+    ("config", ["-m", "experiment=digital_twins"], 132),
+    ("config", ["-m", "experiment=digital_twins_full"], 162),
+    ("config", ["-m", "pilot=pd", "assistant=none,pd", "trial.seed=range(3)"], 6),
+    ("train", ["-m", "experiment=dl_zoo"], 40),  # `model: ???` filled only by the sweep
+    ("train", ["-m", "experiment=rl_zoo"], 5),
+    ("config", ["trial.n_trials=5"], 1),
+])
+def test_every_job_is_composed(app, argv, jobs):
+    check = validate if app == "config" else validate_train
+    assert preflight(CONF_DIR, app, argv, check) == jobs
+
+
+def test_missing_mandatory_group_lists_nested_options():
+    with pytest.raises(ConfigError, match=r"You must specify 'model'.*dl/lstm.*rl/sac_airl"):
+        preflight(CONF_DIR, "train", [], validate_train)
+
+
+def test_informational_flags_skip_validation():
+    assert split_args(["--cfg", "job", "trial.seed=1"]) == (["trial.seed=1"], False, True)
+    assert preflight(CONF_DIR, "config", ["--cfg", "job", "trial.acceptance_prob=7"], validate) == 0
+
+
+def test_expand_is_the_product_of_sweeps():
+    assert expand(["a=1,2", "b=x", "c=3,4"]) == [["a=1", "b=x", "c=3"], ["a=1", "b=x", "c=4"],
+                                                ["a=2", "b=x", "c=3"], ["a=2", "b=x", "c=4"]]
+
+
+def test_tables():
+    df = pd.DataFrame({"crashes": [3.0, 12.0], "pct_destab": [12.345, float("nan")]},
+                      index=pd.Index(["good", "bad"], name="pilot"))
+    assert markdown(df).splitlines() == ["| pilot | crashes | pct_destab |", "|---|---|---|",
+                                         "| good | 3 | 12.35 |", "| bad | 12 |  |"]
+    assert markdown(df, index=False).splitlines()[2] == "| 3 | 12.35 |"
+    assert markdown(df.iloc[:0]) == "_(no data)_"
+    tex = latex(df, "Solo pilots")
+    assert r"pct\_destab" in tex and r"\caption{Solo pilots}" in tex and "good & 3 & 12.35" in tex
