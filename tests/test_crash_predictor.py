@@ -218,7 +218,7 @@ def test_tiny_training_run_end_to_end(tmp_path, store):
     frame = synthetic_frame()
     path = loaders.write(frame, tmp_path / "data_all.csv", "mars")
     model_cfg = OmegaConf.load("conf/model/crash/gru.yaml")
-    model_cfg.profiles.quick = {"windows_per_epoch": 512, "max_epochs": 2, "patience": 1, "max_minutes": 0.5,
+    model_cfg.profiles.quick = {"windows_per_epoch": 512, "max_epochs": 2, "patience": 1, "max_minutes": None,
                                 "max_val_windows": 300, "max_test_windows": 600, "max_prevention_crashes": 20}
     model_cfg.optim.batch_size = 128
     cfg = OmegaConf.create({"model": model_cfg, "profile": "quick", "seed": 0,

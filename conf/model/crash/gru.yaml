@@ -44,21 +44,23 @@ threads: 1                       # torch threads (2 shared cores: one per job)
 
 # Budgets. Wall times measured on 2 shared cores (see the issue note); an epoch is
 # windows_per_epoch sampled windows, then a validation pass; stop after `patience` epochs
-# without a better validation ROC-AUC, after max_epochs, or when max_minutes of training is spent.
+# without a better validation ROC-AUC or after max_epochs. Budgets are counted in epochs, not wall
+# time, so equal seeds give equal models on any machine; max_minutes (null = off) is a safety cap
+# whose use makes the result depend on the machine's speed.
 profiles:
   quick:
     windows_per_epoch: 12000
-    max_epochs: 12
+    max_epochs: 11               # ≈ 75 s of training on one idle core
     patience: 3
-    max_minutes: 1.2
+    max_minutes: null
     max_val_windows: 4000
     max_test_windows: 20000
     max_prevention_crashes: 500  # held-out crashes analysed for prevention (seeded sample)
   paper:
     windows_per_epoch: 40000
-    max_epochs: 60
+    max_epochs: 20               # ≈ 7 min of training on one idle core
     patience: 6
-    max_minutes: 7.0
+    max_minutes: null
     max_val_windows: 12000
     max_test_windows: 50000
     max_prevention_crashes: 1500
