@@ -16,12 +16,23 @@ from vip.train import validate_train
     ("config", ["-m", "experiment=digital_twins_full"], 162),
     ("config", ["-m", "pilot=pd", "assistant=none,pd", "trial.seed=range(3)"], 6),
     ("train", ["-m", "experiment=dl_zoo"], 40),  # `model: ???` filled only by the sweep
-    ("train", ["-m", "experiment=rl_zoo"], 5),
     ("config", ["trial.n_trials=5"], 1),
 ])
 def test_every_job_is_composed(app, argv, jobs):
     check = validate if app == "config" else validate_train
     assert preflight(CONF_DIR, app, argv, check) == jobs
+
+
+def test_rl_zoo_jobs_and_its_data_check(tmp_path):
+    missing = tmp_path / "absent.csv"
+    with pytest.raises(ConfigError, match="data.mars.path=.* file not found"):
+        preflight(CONF_DIR, "train", ["-m", "experiment=rl_zoo", f"data.mars.path={missing}"], validate_train)
+    present = tmp_path / "data_all.csv"
+    present.write_text("")
+    prof = tmp_path / "overall_proficiency.csv"
+    prof.write_text("")
+    argv = ["-m", "experiment=rl_zoo", f"data.mars.path={present}", f"data.mars.proficiency_path={prof}"]
+    assert preflight(CONF_DIR, "train", argv, validate_train) == 5
 
 
 def test_missing_mandatory_group_lists_nested_options():
