@@ -7,6 +7,7 @@ out-of-range value costs one line and a non-zero exit, never a half-finished swe
 """
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -21,9 +22,8 @@ from vip.config import RunConfig, build_policy, to_container, validate
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 
-def semantic_config(cfg: DictConfig) -> dict:
-    """The parts of the config that determine a cell's numbers (the resume key's input)."""
-    c = to_container(cfg)
+def semantic_config(c: dict) -> dict:
+    """The parts of a resolved config that determine a cell's numbers (the resume key's input)."""
     return {k: c[k] for k in ("physics", "trial", "pilot", "assistant", "crash_predictor")}
 
 
@@ -83,9 +83,10 @@ def run_cell(cfg: DictConfig):
 
     rc = validate(cfg)
     exp_id = tracking.prepare_store(rc.tracking)
-    semantic = semantic_config(cfg)
+    container = to_container(cfg)  # resolved once, without the hydra node
+    semantic = semantic_config(container)
     key = tracking.resume_key(semantic)
-    parent = tracking.os.environ.get(tracking.PARENT_ENV)
+    parent = os.environ.get(tracking.PARENT_ENV)
     run_name = f"{rc.pilot['name']}/{rc.assistant['name']}"
     if not rc.force:
         done = tracking.finished_run_with_key(exp_id, key)
@@ -102,18 +103,16 @@ def run_cell(cfg: DictConfig):
         "vip.crash_predictor": str(cfg.crash_predictor.name),
         "vip.seed": str(rc.trial.seed),
         "vip.git_commit": tracking.git_commit(),
-        "vip.sweep_id": tracking.os.environ.get(tracking.SWEEP_ENV, ""),
+        "vip.sweep_id": os.environ.get(tracking.SWEEP_ENV, ""),
     }
     mlflow.end_run()  # a reused worker process must not carry an active run over
     run = mlflow.start_run(experiment_id=exp_id, run_name=run_name, tags=tags,
                            parent_run_id=parent, nested=parent is not None)
     client = MlflowClient()
     try:
-        container = to_container(cfg)
-        container.pop("hydra", None)
         mlflow.log_params(tracking.flatten(container))
         log, frame, per_trial, agg, timings = simulate_cell(rc)
-        _log_cell(client, run.info.run_id, cfg, log, frame, per_trial, agg, timings, rc.tracking)
+        _log_cell(client, run.info.run_id, cfg, container, log, frame, per_trial, agg, timings, rc.tracking)
         mlflow.end_run("FINISHED")
         from vip.baseline import fill_differences
 
@@ -130,7 +129,7 @@ def run_cell(cfg: DictConfig):
         return {"failed": str(e)}
 
 
-def _log_cell(client, run_id, cfg, log, frame, per_trial, agg, timings, tracking_cfg) -> None:
+def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timings, tracking_cfg) -> None:
     import mlflow
     from mlflow.entities import Metric
 
@@ -143,8 +142,6 @@ def _log_cell(client, run_id, cfg, log, frame, per_trial, agg, timings, tracking
         client.log_batch(run_id, metrics=ms[i:i + 900])
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        container = to_container(cfg)
-        container.pop("hydra", None)
         (tmp / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(container)))
         per_trial.to_csv(tmp / "per_trial_metrics.csv")
         if tracking_cfg.get("log_trials", True):
