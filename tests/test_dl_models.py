@@ -44,12 +44,53 @@ def test_normalisation_lives_in_the_module():
     assert torch.allclose(sd["x_std"], torch.tensor([0.3, 1.0, 0.25]))  # SD 0 → 1
     x = torch.randn(5, 1, 3)
     z = (x - torch.tensor([0.1, -0.2, 0.05])) / torch.tensor([0.3, 1.0, 0.25])
-    expected = m.core(z) * 0.2 + 0.01
+    expected = m.core(z)[:, 0] * 0.2 + 0.01
     assert torch.allclose(m(x), expected)
     m.residual = True  # the core predicts the change from the newest deflection
     assert torch.allclose(m(x), expected + x[:, -1, 2])
-    assert torch.allclose(m.normalize_target(m(x), x), m.core(z))
+    assert torch.allclose(m.normalize_target(m(x), x), m.core(z)[:, 0])
     assert FEATURES == ("theta_rad", "omega_rad_s", "d")
+
+
+@pytest.mark.parametrize("arch", ["mlp", "gru"])
+def test_mixture_head_keeps_pulses_apart_that_a_point_head_averages(arch):
+    """Next deflection = ±0.8 with equal odds whatever the input (a pulse that may go either
+    way): the point regressor learns ≈ 0, the mixture keeps both modes and its samples land on
+    them — the reason twins sample (vip.models.dl_common)."""
+    torch.manual_seed(0)
+    g = torch.Generator().manual_seed(1)
+    x = torch.randn(8000, 1, 3, generator=g) * 0.1
+    t = torch.where(torch.rand(8000, generator=g) < 0.5, -0.8, 0.8) + 0.02 * torch.randn(8000, generator=g)
+    fits = {}
+    for head in ("point", "mixture"):
+        m = build(arch, window_s=0.0, sample_rate_hz=50.0, residual=False, head=head, n_components=3,
+                  **({"hidden_size": 16, "num_layers": 1, "fc": [16]} if arch != "mlp" else {"hidden": [16]}))
+        m.fit_normalization([0, 0, 0], [0.1, 0.1, 0.1], 0.0, 0.8)
+        opt = torch.optim.Adam(m.parameters(), lr=1e-2)
+        for _ in range(300 if arch == "mlp" else 800):
+            b = torch.randint(0, 8000, (256,), generator=g)
+            opt.zero_grad()
+            m.loss(x[b], t[b]).backward()
+            opt.step()
+        fits[head] = m.eval()
+    with torch.no_grad():
+        xs = x[:1000]
+        assert fits["point"](xs).abs().mean() < 0.2            # the average of the two futures
+        assert fits["mixture"](xs).abs().mean() < 0.2          # its mean is that average too
+        u, z = torch.rand(1000, generator=g), torch.randn(1000, generator=g)
+        y = fits["mixture"].sample(xs, u, z)
+        y_point = fits["point"].sample(xs, u, z)
+    assert (y.abs() - 0.8).abs().median() < 0.1                  # draws sit on the modes
+    assert 0.35 < (y > 0).float().mean() < 0.65                  # both of them
+    assert torch.equal(y_point, fits["point"](xs))               # a point head has nothing to sample
+    assert torch.equal(y, fits["mixture"].sample(xs, u, z))      # given randomness → same draw
+
+
+def test_mixture_head_validation_and_description():
+    m = build("mlp", window_s=0.0, head="mixture", n_components=4)
+    assert m.n_outputs == 12 and m.describe()["head"] == "mixture" and m.describe()["n_components"] == 4
+    with pytest.raises(ValueError, match="head='gauss'"):
+        build("mlp", window_s=0.0, head="gauss")
 
 
 def test_registered_names_and_commands():

@@ -92,6 +92,32 @@ def test_save_register_load_act_is_bit_identical(store):
     assert np.array_equal(a.d, b.d) and np.array_equal(a.theta_rad, b.theta_rad)
 
 
+def test_a_sampling_twin_draws_from_each_trials_own_generator():
+    """Stochastic twin: equal seeds → equal actions; a trial's actions do not depend on which
+    other trials share its batch; the mean policy is deterministic and draws nothing."""
+    torch.manual_seed(0)
+    m = build("mlp", window_s=0.2, sample_rate_hz=50.0, head="mixture", n_components=3).eval()
+    m.fit_normalization([0.0, 0.0, 0.0], [0.2, 0.5, 0.3], 0.0, 0.3)
+    rng = np.random.default_rng(0)
+    window = np.concatenate([rng.normal(0, 0.2, (4, 11, 3)), np.zeros((4, 11, 1))], axis=2)
+
+    def actions(rows, seed, stochastic=True, steps=300):
+        pol = DLPolicy(m, "twin", stochastic=stochastic)
+        pol.reset(4, [np.random.default_rng([seed, r]) for r in range(4)])
+        return np.stack([pol.act(window[rows], rows) for _ in range(steps)])
+
+    all_rows = actions(np.arange(4), seed=1)
+    assert np.array_equal(all_rows, actions(np.arange(4), seed=1))
+    assert np.array_equal(all_rows[:, [1, 3]], actions(np.array([1, 3]), seed=1))  # batch-independent
+    assert not np.array_equal(all_rows, actions(np.arange(4), seed=2))
+    assert all_rows.std(axis=0).min() > 0.01   # the same window gives different draws over time
+    mean = actions(np.arange(4), seed=1, stochastic=False, steps=3)
+    assert np.array_equal(mean[0], mean[2])
+    with torch.no_grad():
+        expected = m(torch.from_numpy(np.ascontiguousarray(window[:, :, :3], dtype=np.float32))).numpy()
+    assert np.allclose(mean[0], expected)
+
+
 def test_unregistered_model_fails_at_once_with_the_train_command(store):
     from vip.config import build_policy
     from vip.registry import ModelNotRegistered

@@ -366,12 +366,11 @@ def _fit_dl(entry, data, t, cfg):
         raise ValueError(f"coaching windows have {x.shape[1]} samples, the model needs {module.n_steps}")
     y = torch.as_tensor(t, dtype=torch.float32)
     f = cfg["dl"]
-    loss_fn = torch.nn.HuberLoss(delta=1.0)
 
     def loss_now():
         module.eval()
         with torch.no_grad():
-            return float(loss_fn(module.forward_normalized(x), module.normalize_target(y, x))) if len(t) else float("nan")
+            return float(module.loss(x, y)) if len(t) else float("nan")
 
     before = loss_now()
     opt = torch.optim.Adam(module.parameters(), lr=float(f["learning_rate"]))
@@ -382,7 +381,7 @@ def _fit_dl(entry, data, t, cfg):
         perm = rng.permutation(len(t))
         for i in range(0, len(perm), int(f["batch_size"])):
             idx = torch.as_tensor(perm[i:i + int(f["batch_size"])])
-            loss = loss_fn(module.forward_normalized(x[idx]), module.normalize_target(y[idx], x[idx]))
+            loss = module.loss(x[idx], y[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -4,5 +4,6 @@
 # points at the chosen network (the same alias is set on that network's own registered name).
 name: med_vip
 _target_: vip.policies.dl.dl_policy
+stochastic: true             # a twin samples its predictive distribution (people pulse; the mean does not)
 model: models:/vip-twin-med-vip@med_vip
 train_command: python -m vip.select_pilots   # named in the error when the twin is missing

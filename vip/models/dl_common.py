@@ -20,6 +20,18 @@ Why: at 50 Hz (and more so at 200 Hz) the next deflection is mostly the current 
 network that must rebuild the identity through tanh layers spends the small CPU budget on it
 (with direct outputs our budgeted models were worse than "repeat the last deflection"). A core
 that outputs 0 is exactly that baseline; the study's direct output is `residual=False`.
+
+`head` (default "point"): what the network says about the next deflection.
+
+* "point": one value, trained with the study's Huber loss (δ = 1) on normalised targets — the
+  conditional mean-ish estimate the study's regressors give.
+* "mixture": a K-component Gaussian mixture over the (normalised) target, trained by negative
+  log-likelihood. Why: people deflect in pulses — the stick rests, then jumps to a held
+  amplitude and back. Given a window, whether the next sample starts, holds or ends a pulse is
+  uncertain, and a point regressor answers with the average of those futures: a small, smooth
+  deflection no person makes (such twins deflect 2-3× less than the people they copy). The
+  mixture keeps the alternatives apart; a twin *samples* from it (`sample`, with the trial's
+  own generator), an assistant may use its mean (`forward`).
 """
 from __future__ import annotations
 
@@ -32,16 +44,28 @@ from vip.policies.base import window_samples
 FEATURES = ("theta_rad", "omega_rad_s", "d")
 N_FEATURES = len(FEATURES)
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
+HEADS = ("point", "mixture")
+MIN_LOG_SIGMA = -5.0  # floor of a mixture component's log-SD in z-units (no collapse on a value)
 
 
 class DeflectionRegressor(nn.Module):
     """Base: normalisation buffers + training metadata; subclasses implement `core(z)`."""
 
     arch = "base"
+    head = "point"  # class defaults: modules saved before heads existed load as point regressors
+    n_components = 1
 
     def __init__(self, sample_rate_hz: float = 50.0, window_s: float = 0.0, future_s: float = 0.0,
-                 subset: str = "", source: str = "", residual: bool = True):
+                 subset: str = "", source: str = "", residual: bool = True, head: str = "point",
+                 n_components: int = 5):
         super().__init__()
+        if head not in HEADS:
+            raise ValueError(f"head={head!r}: expected one of {', '.join(HEADS)}")
+        if head == "mixture" and int(n_components) < 1:
+            raise ValueError(f"n_components={n_components!r}: expected a whole number ≥ 1")
+        self.head = head
+        self.n_components = int(n_components) if head == "mixture" else 1
+        self.n_outputs = 3 * self.n_components if head == "mixture" else 1
         self.residual = bool(residual)
         self.sample_rate_hz = float(sample_rate_hz)
         self.window_s = float(window_s)
@@ -78,23 +102,67 @@ class DeflectionRegressor(nn.Module):
         return (t - self.t_mean) / self.t_std
 
     def core(self, z: torch.Tensor) -> torch.Tensor:  # pragma: no cover - abstract
+        """Normalised windows (B, n_steps, 3) → raw network outputs (B, n_outputs)."""
         raise NotImplementedError
 
-    def forward_normalized(self, x: torch.Tensor) -> torch.Tensor:
-        """Raw windows (B, n_steps, 3) → normalised prediction (B,)."""
+    def _check(self, x: torch.Tensor) -> None:
         if x.ndim != 3 or x.shape[1] != self.n_steps or x.shape[2] != N_FEATURES:
             raise ValueError(f"{self.arch}: expected input (B, {self.n_steps}, {N_FEATURES}), got {tuple(x.shape)}")
-        return self.core(self.normalize_inputs(x))
+
+    def mixture(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Raw windows → (log-weights, means, log-SDs), each (B, K), in normalised target units.
+        A point head is a one-component mixture with log-SD 0."""
+        self._check(x)
+        out = self.core(self.normalize_inputs(x))
+        if self.head == "point":
+            mu = out[:, :1]
+            return torch.zeros_like(mu), mu, torch.zeros_like(mu)
+        k = self.n_components
+        logw = torch.log_softmax(out[:, :k], dim=-1)
+        log_sigma = out[:, 2 * k:].clamp(min=MIN_LOG_SIGMA)
+        return logw, out[:, k:2 * k], log_sigma
+
+    def forward_normalized(self, x: torch.Tensor) -> torch.Tensor:
+        """Raw windows (B, n_steps, 3) → the normalised prediction (B,): the mixture's mean."""
+        logw, mu, _ = self.mixture(x)
+        return (logw.exp() * mu).sum(-1)
+
+    def _denormalize(self, y: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        y = y * self.t_std + self.t_mean
+        return y + x[:, -1, 2] if self.residual else y
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """Raw windows (B, n_steps, 3) → deflection (B,) in VIP sign (not clipped)."""
-        y = self.forward_normalized(x) * self.t_std + self.t_mean
-        return y + x[:, -1, 2] if self.residual else y
+        """Raw windows (B, n_steps, 3) → expected deflection (B,) in VIP sign (not clipped)."""
+        return self._denormalize(self.forward_normalized(x), x)
+
+    def sample(self, x: torch.Tensor, u: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """One draw of the next deflection per window, from given randomness: u ~ U(0, 1) picks
+        the component (inverse CDF of the weights), z ~ N(0, 1) the value within it. The caller
+        owns the generators, so draws are reproducible whatever the batch (B,) → (B,)."""
+        logw, mu, log_sigma = self.mixture(x)
+        cdf = logw.exp().cumsum(-1)
+        k = torch.searchsorted(cdf, (u * cdf[:, -1]).unsqueeze(-1).to(cdf.dtype)).clamp(max=mu.shape[1] - 1)
+        m = mu.gather(1, k).squeeze(-1)
+        s = log_sigma.gather(1, k).squeeze(-1).exp()
+        y = m + s * z if self.head == "mixture" else m
+        return self._denormalize(y, x)
+
+    def loss(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        """Training loss on raw windows and raw target deflections: Huber (δ = 1) on normalised
+        targets for the point head (the study's), the mixture's mean negative log-likelihood
+        (per normalised unit, without the constant ½·log 2π) for the mixture head."""
+        tn = self.normalize_target(t, x)
+        if self.head == "point":
+            return torch.nn.functional.huber_loss(self.forward_normalized(x), tn, delta=1.0)
+        logw, mu, log_sigma = self.mixture(x)
+        zt = (tn.unsqueeze(-1) - mu) * torch.exp(-log_sigma)
+        return -(torch.logsumexp(logw - log_sigma - 0.5 * zt ** 2, dim=-1)).mean()
 
     def describe(self) -> dict:
         return {"arch": self.arch, "sample_rate_hz": self.sample_rate_hz, "window_s": self.window_s,
                 "future_s": self.future_s, "n_steps": self.n_steps, "subset": self.subset,
-                "source": self.source, "residual": self.residual}
+                "source": self.source, "residual": self.residual, "head": self.head,
+                "n_components": self.n_components}
 
 
 def fc_stack(n_in: int, hidden: list[int], activation: str, dropout: float = 0.0) -> nn.ModuleList:

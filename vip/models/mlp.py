@@ -16,13 +16,14 @@ class MLPRegressor(DeflectionRegressor):
 
     def __init__(self, hidden: list[int] | tuple[int, ...] = (100, 100, 100), activation: str = "tanh",
                  sample_rate_hz: float = 50.0, window_s: float = 0.0, future_s: float = 0.0,
-                 subset: str = "", source: str = "", residual: bool = True):
-        super().__init__(sample_rate_hz, window_s, future_s, subset, source, residual)
+                 subset: str = "", source: str = "", residual: bool = True,
+                 head: str = "point", n_components: int = 5):
+        super().__init__(sample_rate_hz, window_s, future_s, subset, source, residual, head, n_components)
         self.hidden_layers = fc_stack(N_FEATURES * self.n_steps, list(hidden), activation)
-        self.output_layer = nn.Linear(list(hidden)[-1] if hidden else N_FEATURES * self.n_steps, 1)
+        self.output_layer = nn.Linear(list(hidden)[-1] if hidden else N_FEATURES * self.n_steps, self.n_outputs)
 
     def core(self, z: torch.Tensor) -> torch.Tensor:
         h = z.reshape(z.shape[0], -1)
         for layer in self.hidden_layers:
             h = layer(h)
-        return self.output_layer(h).squeeze(-1)
+        return self.output_layer(h)

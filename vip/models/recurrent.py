@@ -20,23 +20,24 @@ class RecurrentRegressor(DeflectionRegressor):
     def __init__(self, cell: str = "lstm", hidden_size: int = 100, num_layers: int = 4,
                  fc: list[int] | tuple[int, ...] = (100, 100, 100), dropout: float = 0.1,
                  activation: str = "tanh", sample_rate_hz: float = 50.0, window_s: float = 0.2,
-                 future_s: float = 0.0, subset: str = "", source: str = "", residual: bool = True):
+                 future_s: float = 0.0, subset: str = "", source: str = "", residual: bool = True,
+                 head: str = "point", n_components: int = 5):
         if cell not in CELLS:
             raise ValueError(f"cell={cell!r}: expected one of {', '.join(CELLS)}")
-        super().__init__(sample_rate_hz, window_s, future_s, subset, source, residual)
+        super().__init__(sample_rate_hz, window_s, future_s, subset, source, residual, head, n_components)
         self.arch = cell
         kwargs = {"nonlinearity": activation} if cell == "rnn" else {}
         setattr(self, cell, CELLS[cell](N_FEATURES, hidden_size, num_layers=num_layers, batch_first=True,
                                         dropout=dropout if num_layers > 1 else 0.0, **kwargs))
         self.hidden_layers = fc_stack(hidden_size, list(fc), activation, dropout)
-        self.output_layer = nn.Linear(list(fc)[-1] if fc else hidden_size, 1)
+        self.output_layer = nn.Linear(list(fc)[-1] if fc else hidden_size, self.n_outputs)
 
     def core(self, z: torch.Tensor) -> torch.Tensor:
         seq, _ = getattr(self, self.arch)(z)
         h = seq[:, -1, :]
         for layer in self.hidden_layers:
             h = layer(h)
-        return self.output_layer(h).squeeze(-1)
+        return self.output_layer(h)
 
 
 def build(arch: str, **kwargs) -> nn.Module:

@@ -9,6 +9,13 @@ samples 20 ms apart), and it selects the three columns by name — omega from th
 never a copy of theta (REF's [theta, theta, d] swap). The whole batch goes through one forward
 call under `torch.no_grad`. The output is the predicted deflection (the engine clips it).
 
+`stochastic` (pilot configs: true): a twin whose network has a mixture head (vip.models.dl_common)
+acts with one draw from its predictive distribution per update instead of the mean — people
+pulse, and the mean of "start, hold or end a pulse" is a motion nobody makes. The draws come from
+each trial's own generator (given in `reset`, taken in blocks of `NOISE_BLOCK` updates per trial),
+so a trial's actions do not depend on the batch it runs in. For a point-head network, or with
+`stochastic: false` (assistant configs), the output is the network's mean and no draw is made.
+
 Config (`conf/pilot/*_mars.yaml`, `conf/assistant/*.yaml`):
     _target_: vip.policies.dl.dl_policy
     model: models:/vip-dl-lstm-good-w0.2-mars        # or models:/<name>@<alias>, models:/<name>/<version>
@@ -22,13 +29,14 @@ import numpy as np
 from vip.policies.base import D, OMEGA, THETA, window_samples
 
 INPUT_COLUMNS = (THETA, OMEGA, D)  # the order of vip.models.dl_common.FEATURES
+NOISE_BLOCK = 256  # updates of (u, z) drawn at once per trial
 SELECT_COMMAND = "python -m vip.select_pilots"
 
 
 class DLPolicy:
     """Stateless batch policy around a DeflectionRegressor (in eval mode)."""
 
-    def __init__(self, module, name: str = "dl"):
+    def __init__(self, module, name: str = "dl", stochastic: bool = False):
         import torch
 
         self.module = module.eval()
@@ -41,17 +49,38 @@ class DLPolicy:
             raise ValueError(f"{name}: module expects {module.n_steps} samples but its window is "
                              f"{self.window_samples} at {self.sample_rate_hz:g} Hz")
         self._torch = torch
+        self.stochastic = bool(stochastic) and getattr(module, "head", "point") == "mixture"
 
     def reset(self, n_trials: int, rngs: list[np.random.Generator]) -> None:
         self.n_trials = n_trials
+        self.rngs = rngs
+        if self.stochastic:
+            self._noise = np.zeros((n_trials, NOISE_BLOCK, 2))
+            self._pos = np.full(n_trials, NOISE_BLOCK, dtype=int)
+
+    def _draw(self, rows: np.ndarray) -> np.ndarray:
+        """(len(rows), 2): u ~ U(0, 1) and z ~ N(0, 1) of each row's next update."""
+        for r in rows[self._pos[rows] >= NOISE_BLOCK]:
+            g = self.rngs[r]
+            self._noise[r, :, 0] = g.uniform(size=NOISE_BLOCK)
+            self._noise[r, :, 1] = g.standard_normal(NOISE_BLOCK)
+            self._pos[r] = 0
+        out = self._noise[rows, self._pos[rows]]
+        self._pos[rows] += 1
+        return out
 
     def on_crash(self, rows: np.ndarray) -> None:
         pass
 
     def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(window[:, :, INPUT_COLUMNS], dtype=np.float32)
+        xt = self._torch.from_numpy(x)
         with self._torch.no_grad():
-            y = self.module(self._torch.from_numpy(x))
+            if self.stochastic:
+                uz = self._torch.from_numpy(self._draw(np.asarray(rows)).astype(np.float32))
+                y = self.module.sample(xt, uz[:, 0], uz[:, 1])
+            else:
+                y = self.module(xt)
         return y.numpy().astype(np.float64)
 
 
@@ -64,9 +93,10 @@ def train_command_for(model: str) -> str:
     return command_for(name) or SELECT_COMMAND
 
 
-def dl_policy(model: str, name: str = "dl", train_command: str | None = None) -> DLPolicy:
-    """Config target: load `model` from the registry (cached per process) and wrap it."""
+def dl_policy(model: str, name: str = "dl", train_command: str | None = None, stochastic: bool = False) -> DLPolicy:
+    """Config target: load `model` from the registry (cached per process) and wrap it; with
+    `stochastic`, a mixture-head twin samples its actions (see the module docstring)."""
     from vip.registry import load_torch
 
     module = load_torch(model, train_command or train_command_for(model))
-    return DLPolicy(module, name=name)
+    return DLPolicy(module, name=name, stochastic=stochastic)

@@ -95,6 +95,7 @@ def command_for(name: str) -> str | None:
 
 def validate(cfg) -> None:
     """Checks of the model section (run by vip.train before any store or run is touched)."""
+    from vip.models.dl_common import HEADS
     from vip.training.dl_dataset import SUBSETS
 
     c = to_container(cfg)
@@ -107,6 +108,9 @@ def validate(cfg) -> None:
     need(m.get("arch") in ARCHS, "arch", f"one of {', '.join(ARCHS)}")
     need(m.get("subset") in SUBSETS, "subset", f"one of {', '.join(SUBSETS)}")
     need(m.get("source") in SOURCES, "source", f"one of {', '.join(SOURCES)}")
+    need(m.get("head", "point") in HEADS, "head", f"one of {', '.join(HEADS)}")
+    nc = m.get("n_components", 5)
+    need(isinstance(nc, int) and not isinstance(nc, bool) and 1 <= nc <= 50, "n_components", "a whole number in [1, 50]")
     for key in ("window_s", "future_s"):
         v = m.get(key)
         need(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 5, key, "seconds in [0, 5]")
@@ -171,9 +175,23 @@ def _errors(module, w, idx) -> tuple[float, float]:
     return float(np.mean(np.abs(err))), float(np.sqrt(np.mean(err ** 2)))
 
 
+def _nll(module, w, idx, batch: int = 4096) -> float:
+    """Mean training loss of `module` (for a mixture head: its negative log-likelihood)."""
+    import torch
+
+    total = 0.0
+    with torch.no_grad():
+        for i in range(0, len(idx), batch):
+            b = idx[i:i + batch]
+            total += float(module.loss(torch.from_numpy(w.windows(b)), torch.from_numpy(w.targets[b]))) * len(b)
+    return total / max(len(idx), 1)
+
+
 def fit(module, splits: dict, budget: dict, lr: float, seed: int, min_delta: float = 1e-4,
         log_metric=None, progress: bool = True, label: str = "") -> dict:
-    """Adam + Huber on normalised targets, early stopping on validation MAE; restores the best epoch."""
+    """Adam on the module's loss, early stopping on validation (MAE for a point head, the
+    negative log-likelihood for a mixture head: its mean is not what a sampling twin is judged
+    by); restores the best epoch."""
     import torch
     from tqdm import tqdm
 
@@ -183,8 +201,8 @@ def fit(module, splits: dict, budget: dict, lr: float, seed: int, min_delta: flo
         raise ValueError(f"empty split (train {len(train)}, validation {len(val)} windows): more trials are needed")
     val_idx = np.sort(rng.choice(len(val), min(len(val), budget["eval_samples"]), replace=False))
     opt = torch.optim.Adam(module.parameters(), lr=lr)
-    loss_fn = torch.nn.HuberLoss(delta=1.0)
-    best = {"val_mae": math.inf, "epoch": -1, "state": None}
+    mixture = getattr(module, "head", "point") == "mixture"
+    best = {"val_mae": math.inf, "val_score": math.inf, "epoch": -1, "state": None}
     bs = budget["batch_size"]
     n_epoch = min(len(train), budget["samples_per_epoch"])
     bar = tqdm(range(budget["max_epochs"]), desc=label or "train", unit="epoch", disable=not progress,
@@ -198,21 +216,24 @@ def fit(module, splits: dict, budget: dict, lr: float, seed: int, min_delta: flo
             b = draw[i:i + bs]
             x = torch.from_numpy(train.windows(b))
             opt.zero_grad()
-            loss = loss_fn(module.forward_normalized(x), module.normalize_target(torch.from_numpy(train.targets[b]), x))
+            loss = module.loss(x, torch.from_numpy(train.targets[b]))
             loss.backward()
             opt.step()
             total += loss.item() * len(b)
             count += len(b)
         module.eval()
         val_mae, val_rmse = _errors(module, val, val_idx)
+        val_score = _nll(module, val, val_idx) if mixture else val_mae
         epochs_run = epoch + 1
         if log_metric:
-            log_metric("train_huber", total / max(count, 1), epoch)
+            log_metric("train_nll" if mixture else "train_huber", total / max(count, 1), epoch)
             log_metric("val_mae", val_mae, epoch)
             log_metric("val_rmse", val_rmse, epoch)
+            if mixture:
+                log_metric("val_nll", val_score, epoch)
         bar.set_postfix(loss=f"{total / max(count, 1):.4f}", val_mae=f"{val_mae:.4f}")
-        if val_mae < best["val_mae"] - min_delta:
-            best = {"val_mae": val_mae, "epoch": epoch,
+        if val_score < best["val_score"] - min_delta:
+            best = {"val_mae": val_mae, "val_score": val_score, "epoch": epoch,
                     "state": {k: v.detach().clone() for k, v in module.state_dict().items()}}
         elif epoch - best["epoch"] >= budget["patience"]:
             break
@@ -230,7 +251,8 @@ def build_module(m: dict, rate_hz: float):
                  fc=list(m.get("fc", [100, 100, 100])), dropout=float(m.get("dropout", 0.1)),
                  activation=str(m.get("activation", "tanh")), sample_rate_hz=rate_hz,
                  window_s=float(m["window_s"]), future_s=float(m["future_s"]), subset=m["subset"],
-                 source=m["source"], residual=bool(m.get("residual", True)))
+                 source=m["source"], residual=bool(m.get("residual", True)), head=str(m.get("head", "point")),
+                 n_components=int(m.get("n_components", 5)))
 
 
 def trainer(cfg) -> dict:

@@ -9,14 +9,16 @@ fc: [100, 100, 100]
 dropout: 0.1                   # between recurrent layers and after each FC layer
 activation: tanh
 residual: true                 # predict the change from the newest deflection (false: the study's direct output)
+head: mixture                  # mixture: a 5-Gaussian predictive distribution (twins sample it, assistants use its mean); point: the study's single value
+n_components: 5
 window_s: 0.2                  # seconds of past samples (0.2 → 11 samples at 50 Hz); 0.3, 0.5 in the zoo
 future_s: 0.0                  # 0: predict the next sample; 0.1 with the 0.3-s window
 subset: good                   # good | med | bad | good_med | good_med_bad
 source: mars                   # mars | vip: which human data (data.<source>.path)
 people_per_group: null         # null: everybody in the subset; the VIP twins use 3 per group
 variant: ""                    # name suffix for a second instance (e.g. the assistant copy of a pilot)
-lr: 1.0e-3                     # Adam, Huber loss (delta 1) on normalised targets
-min_delta: 1.0e-4              # early stopping on validation MAE
+lr: 1.0e-3                     # Adam; loss: mixture NLL (head: mixture) or the study's Huber, delta 1 (head: point)
+min_delta: 1.0e-4              # early stopping on validation NLL (mixture) or MAE (point)
 validation_fraction: 0.1       # of each participant's trials (validation is not the test set)
 test_fraction: 0.1
 split_seed: 0                  # the trial split; `seed` (top level) seeds weights and sampling
@@ -28,4 +30,4 @@ progress: true                 # tqdm bar per epoch
 #   paper: the 40 MARS models + 3 VIP twins in about an hour on 2 cores
 budget:
   quick: {max_trials_per_person: 4, samples_per_epoch: 2000, max_epochs: 3, patience: 1, batch_size: 250, eval_samples: 500, test_samples: 2000}
-  paper: {max_trials_per_person: null, samples_per_epoch: 16000, max_epochs: 10, patience: 3, batch_size: 500, eval_samples: 4000, test_samples: 20000}
+  paper: {max_trials_per_person: null, samples_per_epoch: 30000, max_epochs: 12, patience: 3, batch_size: 250, eval_samples: 4000, test_samples: 20000}
