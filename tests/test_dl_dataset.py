@@ -117,3 +117,22 @@ def test_windows_are_views_not_copies():
     f = hand_frame()
     w, _ = dd.build_windows(f, n_steps=5, n_future=1)
     assert w.view.base is not None and not w.view.flags.owndata
+
+
+def test_decimation_keeps_segment_boundaries_and_takes_every_kth_row_of_each_segment():
+    f = hand_frame(rate_hz=200.0)
+    d = dd.decimate(f, 2)
+    a1 = d[(d["subject"] == "a_P1") & (d["trial"] == 1)]
+    # trial a/1: balancing rows 0-4 | crash row 5 | reset row 6 | balancing rows 7-11 (θ = row index)
+    assert a1["theta_rad"].tolist() == [0, 2, 4, 5, 6, 7, 9, 11]
+    w, _ = dd.build_windows(d, n_steps=2, n_future=1, pad="none")
+    x = w.windows()
+    pairs = {(int(a), int(b)) for a, b in x[:, :, 0]}
+    assert (4, 7) not in pairs and (0, 2) in pairs and (7, 9) in pairs   # never across the crash
+    spec = dd.DatasetSpec(window_s=0.02, subset="good_med_bad", sample_rate_hz=100.0,
+                          validation_fraction=0.34, test_fraction=0.34)
+    splits, rate = dd.make_splits(f, spec, sample_rate_hz=200.0)
+    assert rate == 100.0 and splits["train"].n_steps == 3
+    with pytest.raises(ValueError, match=r"sample_rate_hz=30: expected the data's rate \(200 Hz\) divided by a whole"):
+        dd.make_splits(f, dd.DatasetSpec(subset="good", sample_rate_hz=30.0), sample_rate_hz=200.0)
+    assert dd.decimate(f, 1) is f

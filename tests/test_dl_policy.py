@@ -188,3 +188,74 @@ def test_pilot_selection_labels_clusters_by_the_papers_rule_and_picks_matching_s
     # no Bad-subset model in the Bad cluster → the nearest Bad-subset model elsewhere, flagged
     out, choice = sp.select(table[~((table["subset"] == "bad") & table["name"].str.endswith("bad"))], {})
     assert choice["bad"]["fallback"] and out.loc[choice["bad"]["index"], "subset"] == "bad"
+
+
+def test_exemplar_is_the_candidate_with_the_smallest_fidelity_error_and_confirmation_reranks():
+    import pandas as pd
+
+    from vip import select_pilots as sp
+
+    people = pd.Series({"crashes": 10.0, "pct_destab": 20.0, "mean_abs_theta_deg": 15.0, "rms_omega_deg_s": 60.0,
+                        "sd_theta_deg": 18.0, "mean_abs_omega_deg_s": 45.0, "sd_omega_deg_s": 55.0, "mean_abs_d": 0.3})
+    assert sp.fidelity_error(people, people) == 0.0
+    assert sp.fidelity_error({**people, "crashes": 14.0}, people) == pytest.approx(0.4)  # the worst metric counts
+
+    def model(name, subset, scale, **over):
+        return {"name": name, "arch": "mlp", "subset": subset, **(people * scale).to_dict(), **over}
+
+    rows = [model("hover-good", "good", 0.2), model("near-good", "good", 1.0, crashes=12.0),
+            model("far-good", "good", 1.0, crashes=15.0),
+            model("med-1", "med", 1.6), model("med-2", "med", 1.7), model("bad-1", "bad", 3.0), model("bad-2", "bad", 3.1)]
+    table = pd.DataFrame(rows)
+    refs = {"good": people, "med": people * 1.6, "bad": people * 3.0}
+    out, choice = sp.select(table, refs)
+    # k-means puts the hovering model alone in the Good cluster; it is 80 % off, the Good-subset
+    # model with 20 % error sits elsewhere → the search widens and says so
+    assert out.loc[out["name"] == "hover-good", "cluster"].item() == "good"
+    assert out.loc[choice["good"]["index"], "name"] == "near-good" and choice["good"]["outside_cluster"]
+    assert [out.loc[i, "name"] for i in choice["good"]["ranked"]][:2] == ["near-good", "far-good"]
+    # confirmation flights on more trials overturn a lucky short flight
+    flights = {"near-good": {**people, "crashes": 16.0}, "far-good": {**people, "crashes": 11.0}}
+    sp.confirm(out, {"good": choice["good"]}, {"good": people}, lambda r, s: flights.get(r["name"], dict(people * 0.2)),
+               top=2)
+    assert out.loc[choice["good"]["index"], "name"] == "far-good" and choice["good"]["spread"] == 1.0
+    assert choice["good"]["confirmed"][(choice["good"]["index"], 1.0)]["error"] == pytest.approx(0.1)
+    # each candidate at each spread: a narrower spread that crashes as the people do wins
+    by_spread = {1.0: {**people, "crashes": 20.0}, 0.5: {**people, "crashes": 10.5}}
+    sp.confirm(out, {"good": choice["good"]}, {"good": people},
+               lambda r, s: by_spread[s] if r["name"] == "near-good" else {**people, "crashes": 30.0},
+               top=2, spreads=(1.0, 0.5))
+    assert out.loc[choice["good"]["index"], "name"] == "near-good" and choice["good"]["spread"] == 0.5
+    assert len(choice["good"]["confirmed"]) == 4
+    assert sp.best_spread(lambda s: by_spread[s], people, (1.0, 0.5))[0] == 0.5
+
+
+def test_warm_start_continues_from_a_registered_model_of_the_same_shape(store):
+    import mlflow
+
+    from vip import registry
+    from vip.training.dl import warm_start
+
+    torch.manual_seed(0)
+    base = build("mlp", window_s=0.2, sample_rate_hz=50.0, head="mixture", subset="med", source="mars")
+    base.fit_normalization([0.1, 0.2, 0.3], [1.0, 2.0, 3.0], 0.0, 0.5)
+    with mlflow.start_run(experiment_id=store):
+        mv = registry.log_torch(base, "vip-dl-mlp-med-w0.2-mars")
+    fresh = build("mlp", window_s=0.2, sample_rate_hz=50.0, head="mixture", subset="med", source="vip")
+    m = warm_start(fresh, f"models:/{mv.name}/{mv.version}")
+    assert m.source == "vip" and torch.equal(m.x_std, base.x_std)          # its own units kept
+    assert all(torch.equal(a, b) for a, b in zip(m.parameters(), base.parameters()))
+    with pytest.raises(ValueError, match="its sample_rate_hz is 50.0, the config asks for 200.0"):
+        warm_start(build("mlp", window_s=0.2, sample_rate_hz=200.0, head="mixture"), f"models:/{mv.name}/{mv.version}")
+
+
+def test_a_narrower_spread_narrows_a_twins_draws():
+    torch.manual_seed(0)
+    m = build("mlp", window_s=0.0, sample_rate_hz=50.0, head="mixture", n_components=1).eval()
+    x = torch.zeros(2000, 1, 3)
+    u, z = torch.rand(2000), torch.randn(2000)
+    with torch.no_grad():
+        wide, narrow, none = (m.sample(x, u, z, s) for s in (1.0, 0.5, 0.0))
+    assert float(narrow.std()) == pytest.approx(0.5 * float(wide.std()), rel=1e-4) and float(none.std()) < 1e-6
+    with pytest.raises(ValueError, match="spread=-1"):
+        DLPolicy(m, "twin", stochastic=True, spread=-1)

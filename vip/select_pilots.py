@@ -16,21 +16,29 @@ Steps (paper §4.2.1; REF chose the exemplars by hand, here the rule is code):
    mean |d| is Bad, the one with the smallest values (small, intermittent actions) Good, the
    other Medium.
 3. In each cluster, among the models trained on the matching subset (Good cluster → Good data,
-   …), the exemplar is the one nearest (z-space) to the group's synthetic people flown in the
-   same physics — the framework's stand-in for "the VIP performance characterisation of that
-   proficiency group". If the cluster holds no model of the matching subset, the nearest model
-   of that subset anywhere is taken and the report says so. The exemplar's version gets the
-   alias `<group>_mars`; the role model `vip-twin-<group>-mars` gets a version pointing at the
-   same network, with the same alias (conf/pilot/<group>_mars.yaml).
+   …), the exemplar is the one that best matches the group's synthetic people flown in the same
+   physics — the framework's stand-in for "the VIP performance characterisation of that
+   proficiency group": the smallest fidelity error (the largest relative difference over
+   crashes, % destabilizing, mean |θ| and RMS ω, the acceptance criterion of a twin). The best
+   `--confirm-top` candidates are re-flown on `--confirm-trials` trials and re-ranked (three
+   trials of a Good pilot hold ~5 crashes: ±45 % Poisson noise). If the cluster holds no model
+   of the matching subset, or none within ±35 % while one elsewhere is, the search widens to
+   every model of that subset and the report says so. The exemplar's version gets the alias
+   `<group>_mars`; the role model `vip-twin-<group>-mars` gets a version pointing at the same
+   network, with the same alias (conf/pilot/<group>_mars.yaml). Zoo models fly as twins do:
+   sampling their predictive distribution (vip.policies.dl, `stochastic`).
 4. VIP twins: each selected architecture (arch, window, horizon) is retrained on the VIP data of
    3 people of its group (`model.source=vip model.people_per_group=3`) → aliases `<group>_vip`
-   on `vip-twin-<group>-vip`.
+   on `vip-twin-<group>-vip`. Three people are ~18 min of data, so the training continues from
+   the group's MARS twin (`model.init_from`) at that twin's rate (`model.sample_rate_hz`, the
+   200-Hz VIP rows decimated to 50 Hz) with a smaller learning rate (`--vip-lr`).
 5. The Good architecture is retrained on MARS Good data with seed + 1 as a newer version of its
    name (tag instance=assistant): the assistant config of that architecture then loads a network
    distinct from the pilot (alias `good_mars` stays on the zoo version).
-6. Twin fidelity: each twin's solo metrics beside those of its group's synthetic people
-   (`vip.data.synthetic`, the same people as in the generated files) in the same physics, the
-   relative differences, the ±35 % check and the Good < Medium < Bad ordering.
+6. Twin fidelity: each twin's solo metrics (`--confirm-trials` trials) beside those of its group's
+   synthetic people (`vip.data.synthetic`, the same people as in the generated files, the same
+   trials each) in the same physics, the relative differences, the ±35 % check and the
+   Good < Medium < Bad ordering.
 
 Reports: outputs/reports/pilot_selection.md (+ pilot_features.csv), logged to an MLflow run.
 """
@@ -128,8 +136,9 @@ def zoo_versions(source: str = "mars") -> list:
     return sorted(out, key=lambda pv: pv[1].name)
 
 
-def point_role(role: str, alias: str, mv) -> object:
-    """A version of the role model (e.g. vip-twin-good-mars) pointing at mv's network; alias on both."""
+def point_role(role: str, alias: str, mv, spread: float = 1.0) -> object:
+    """A version of the role model (e.g. vip-twin-good-mars) pointing at mv's network, with the
+    twin's sampling spread as a tag (read by vip.policies.dl.dl_policy); alias on both."""
     from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
@@ -140,7 +149,7 @@ def point_role(role: str, alias: str, mv) -> object:
         pass
     kwargs = {"model_id": mv.model_id} if getattr(mv, "model_id", None) else {}
     rv = client.create_model_version(role, source=mv.source, run_id=mv.run_id,
-                                     tags={"network": f"{mv.name}/{mv.version}"}, **kwargs)
+                                     tags={"network": f"{mv.name}/{mv.version}", "spread": f"{spread:g}"}, **kwargs)
     client.set_registered_model_alias(role, alias, rv.version)
     client.set_registered_model_alias(mv.name, alias, mv.version)
     return rv
@@ -170,8 +179,25 @@ def label_clusters(z: pd.DataFrame, labels: np.ndarray) -> dict[int, str]:
     return names
 
 
+def fidelity_error(feats, ref) -> float:
+    """The largest relative difference |twin − people| / people over the FIDELITY metrics: the
+    acceptance criterion of a twin (≤ TOLERANCE passes), and so the exemplar score."""
+    errs = []
+    for k in FIDELITY:
+        r = float(ref[k])
+        errs.append(abs(float(feats[k]) - r) / abs(r) if abs(r) > 1e-9 else (0.0 if abs(float(feats[k])) < 1e-9 else np.inf))
+    return float(max(errs))
+
+
 def select(table: pd.DataFrame, references: dict[str, pd.Series]) -> tuple[pd.DataFrame, dict]:
-    """k-means + labels + exemplars. `table`: one row per model with FEATURES, arch, subset, …"""
+    """k-means + labels + exemplar candidates. `table`: one row per model with FEATURES, arch, subset, …
+
+    Per group, the candidates are the models of the matching subset in the cluster of that label,
+    ranked by `fidelity_error` against the group's synthetic people (by z-space distance to the
+    cluster centroid when there are no references). If no member of that pool is within
+    TOLERANCE while a matching-subset model elsewhere is, the pool becomes every matching-subset
+    model and the choice is marked `outside_cluster` (k-means over a zoo of under-trained models
+    can put every good twin in one cluster). `choice[g]["ranked"]` lists the pool best first."""
     from sklearn.cluster import KMeans
 
     X = table[list(FEATURES)].to_numpy(float)
@@ -184,22 +210,52 @@ def select(table: pd.DataFrame, references: dict[str, pd.Series]) -> tuple[pd.Da
     choice = {}
     for g in GROUPS:
         ref = references.get(g)
-        target = ((ref[list(FEATURES)].to_numpy(float) - mu) / sd) if ref is not None else \
-            zt[table["cluster"] == g].mean().to_numpy()
-        dist = np.sqrt(((Z - target) ** 2).sum(1))
-        table[f"dist_{g}"] = dist
+        if ref is not None:
+            score = np.array([fidelity_error(r, ref) for _, r in table.iterrows()])
+        else:
+            target = zt[table["cluster"] == g].mean().to_numpy()
+            score = np.sqrt(((Z - target) ** 2).sum(1))
+        table[f"score_{g}"] = score
         matching = (table["subset"] == SUBSET_OF_GROUP[g]).to_numpy()
-        pool = matching & (table["cluster"] == g).to_numpy()
-        fallback = not pool.any()
-        if fallback:
-            pool = matching
-        if not pool.any():
+        if not matching.any():
             raise RuntimeError(f"no zoo model trained on the {g} subset: train the zoo first "
                                "(python -m vip.train -m experiment=dl_zoo)")
-        i = np.flatnonzero(pool)[np.argmin(dist[pool])]
-        choice[g] = {"index": table.index[i], "fallback": fallback, "reference": "synthetic people" if ref is not None
-                     else "cluster centroid"}
+        pool = matching & (table["cluster"] == g).to_numpy()
+        fallback = not pool.any()
+        outside = False
+        if ref is not None and not fallback and not (score[pool] <= TOLERANCE).any() \
+                and (score[matching] <= TOLERANCE).any():
+            outside = True
+        if fallback or outside:
+            pool = matching
+        ranked = [table.index[i] for i in np.flatnonzero(pool)[np.argsort(score[pool], kind="stable")]]
+        choice[g] = {"index": ranked[0], "ranked": ranked, "fallback": fallback, "outside_cluster": outside,
+                     "reference": "synthetic people" if ref is not None else "cluster centroid"}
     return table, choice
+
+
+def confirm(table: pd.DataFrame, choice: dict, references: dict, fly_candidate, top: int,
+            spreads: tuple[float, ...] = (1.0,)) -> None:
+    """Re-fly the `top` best candidates of each group with more trials (3 trials put a Good
+    group's ~5 crashes at ±45 % Poisson noise), each at every sampling `spread`, and re-rank the
+    (candidate, spread) pairs on those flights; updates `choice[g]` in place (index, spread,
+    confirmed flights). `fly_candidate(row, spread)` → solo features."""
+    for g, ch in choice.items():
+        ref = references.get(g)
+        if ref is None:
+            continue
+        flights = {(i, sp): fly_candidate(table.loc[i], sp) for i in ch["ranked"][:max(top, 1)] for sp in spreads}
+        errs = {key: fidelity_error(f, ref) for key, f in flights.items()}
+        best = min(errs, key=lambda k: (errs[k], ch["ranked"].index(k[0]), -k[1]))
+        ch["index"], ch["spread"] = best
+        ch["confirmed"] = {key: {"error": errs[key], **flights[key]} for key in flights}
+
+
+def best_spread(fly_at, ref, spreads: tuple[float, ...]) -> tuple[float, dict, dict]:
+    """The sampling spread whose flight is nearest the people: (spread, its features, all flights)."""
+    flights = {sp: fly_at(sp) for sp in spreads}
+    sp = min(flights, key=lambda k: (fidelity_error(flights[k], ref), -k))
+    return sp, flights[sp], flights
 
 
 # ---------------------------------------------------------------------------------------------
@@ -228,6 +284,18 @@ def train(overrides: list[str]) -> dict:
         mv = client.search_model_versions(f"name = '{name}' and run_id = '{run.info.run_id}'")[0]
         out = {"registered_name": name, "version": str(mv.version), **run.data.metrics}
     return out
+
+
+def vip_twin_overrides(chosen: dict, people_per_group: int, lr: float) -> list[str]:
+    """A VIP twin continues from its group's MARS twin, at that twin's rate, on the VIP data of
+    `people_per_group` people: 3 people are too few to learn a twin from scratch (at 200 Hz a
+    fresh MLP overfits in its first epoch and crashes ~20× more than the people it copies)."""
+    from vip import registry
+
+    mv = registry.resolve(f"models:/{chosen['network']}")
+    rate = float(mv.tags.get("sample_rate_hz", 50.0))
+    return [f"model.people_per_group={people_per_group}", f"model.sample_rate_hz={rate:g}",
+            f"model.init_from=models:/{chosen['network']}", f"model.lr={lr:g}"]
 
 
 def model_overrides(p: dict, source: str, subset: str) -> list[str]:
@@ -278,9 +346,24 @@ def write_report(path: Path, ctx: dict) -> None:
         r = t.loc[ch["index"]]
         paper = _paper_label(*PAPER_EXEMPLARS[g])
         n_match = int(((t["cluster"] == g) & (t["subset"] == SUBSET_OF_GROUP[g])).sum())
-        how = f"nearest to the {ch['reference']}" + (" (FALLBACK: no matching model in the cluster)" if ch["fallback"] else "")
-        L.append(f"| {g} | {r['label']} (`{r['name']}` v{r['version']}) | {paper} | "
+        how = ("smallest fidelity error vs the synthetic people" if ch["reference"] == "synthetic people"
+               else "nearest to the cluster centroid")
+        if ch.get("confirmed"):
+            how += f", confirmed on {ctx.get('confirm_trials', '?')} trials among {len(ch['confirmed'])} candidates"
+        if ch["fallback"]:
+            how += " (FALLBACK: no matching model in the cluster)"
+        if ch.get("outside_cluster"):
+            how += f" (OUTSIDE its cluster: no matching model of the {g} cluster within ±{TOLERANCE:.0%})"
+        L.append(f"| {g} | {r['label']} (`{r['name']}` v{r['version']}, spread {ch.get('spread', 1.0):g}) | {paper} | "
                  f"{'yes' if r['label'] == paper else 'no'} | {n_match} | {how} |")
+    confirmed = [(g, key, c) for g in GROUPS for key, c in ctx["choice"][g].get("confirmed", {}).items()]
+    if confirmed:
+        L += ["", f"Candidates re-flown on {ctx.get('confirm_trials', '?')} trials at each sampling spread (fidelity "
+              f"error = the largest |twin − people| / people over {', '.join(FIDELITY)}):", "",
+              f"| group | candidate | spread | fidelity error | {head} |", "|" + "---|" * (len(FEATURES) + 4)]
+        for g, (i, sp), c in confirmed:
+            mark = " **chosen**" if (i, sp) == (ctx["choice"][g]["index"], ctx["choice"][g].get("spread")) else ""
+            L.append(f"| {g} | {t.loc[i, 'label']}{mark} | {sp:g} | {100 * c['error']:.0f} % | {_fmt_row(c)} |")
     same = [g for g in GROUPS if t.loc[ctx['choice'][g]['index'], 'label'] == _paper_label(*PAPER_EXEMPLARS[g])]
     L += ["", f"Architectures matching the paper's exemplars: {len(same)} of 3"
           + (f" ({', '.join(same)})." if same else "."), ""]
@@ -332,16 +415,30 @@ def main(argv: list[str] | None = None) -> int:
                     help="comma list of select, twins, assistant, fidelity (default: all)")
     ap.add_argument("--profile", default="quick", choices=("quick", "paper"), help="budgets for the retrained models")
     ap.add_argument("--physics", default="pyvip", help="conf/physics/<name>.yaml (default pyvip)")
-    ap.add_argument("--n-trials", type=int, default=3)
+    ap.add_argument("--n-trials", type=int, default=3, help="solo trials per zoo model for the clustering (paper: 3)")
+    ap.add_argument("--confirm-trials", type=int, default=10,
+                    help="solo trials re-flown by the best candidates of each group, and by the twins for the "
+                         "fidelity report (default 10)")
+    ap.add_argument("--confirm-top", type=int, default=3, help="candidates per group re-flown")
+    ap.add_argument("--spreads", default="1,0.75,0.5",
+                    help="sampling spreads tried for each re-flown candidate and VIP twin (default 1,0.75,0.5)")
     ap.add_argument("--duration-s", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=0, help="trial seed of the solo flights and training seed")
     ap.add_argument("--population-seed", type=int, default=0, help="seed of the generated synthetic population")
     ap.add_argument("--people-per-group", type=int, default=3, help="VIP people per group for the VIP twins")
+    ap.add_argument("--vip-lr", type=float, default=3e-4,
+                    help="learning rate of the VIP twins, which continue from the MARS twins (default 3e-4)")
     ap.add_argument("--report", default="outputs/reports/pilot_selection.md")
     ap.add_argument("-o", "--override", action="append", default=[],
                     help="Hydra override for vip.train and the store (tracking.uri=..., data.vip.path=...)")
     args = ap.parse_args(argv)
     stages = set(args.stages.split(","))
+    try:
+        spreads = tuple(float(x) for x in args.spreads.split(","))
+    except ValueError:
+        ap.error(f"--spreads={args.spreads!r}: expected comma-separated numbers, e.g. 1,0.75,0.5")
+    if not spreads or min(spreads) < 0:
+        ap.error(f"--spreads={args.spreads!r}: expected numbers ≥ 0")
     bad = stages - {"select", "twins", "assistant", "fidelity"}
     if bad:
         ap.error(f"--stages: unknown {', '.join(sorted(bad))}")
@@ -364,16 +461,19 @@ def main(argv: list[str] | None = None) -> int:
     physics = physics_params(c["physics"])
     exp_id = tracking.prepare_store(c["tracking"])
     fly_args = (physics, args.n_trials, args.duration_s, args.seed)
+    confirm_args = (physics, args.confirm_trials, args.duration_s, args.seed)
     ctx = {"physics": args.physics, "n_trials": args.n_trials, "duration_s": args.duration_s, "seed": args.seed,
-           "trained": {}, "fidelity": {}, "references": {}, "ref_ids": {}}
+           "confirm_trials": args.confirm_trials, "trained": {}, "fidelity": {}, "references": {}, "ref_ids": {},
+           "confirm_references": {}}
     report = Path(args.report)
 
     # references: the synthetic people of each group, same physics and trials
     people_ids = {}
     for g in GROUPS:
         people, ids = synthetic_people("mars", g, args.population_seed)
-        per_person = fly_people(people, *fly_args)
-        ctx["references"][g] = per_person.mean()
+        ctx["references"][g] = fly_people(people, *fly_args).mean()
+        per_person = fly_people(people, *confirm_args)
+        ctx["confirm_references"][g] = per_person.mean()
         ctx["ref_ids"][g] = f"{len(ids)} MARS people"
         people_ids[("mars", g)] = (per_person, ", ".join(ids))
 
@@ -386,7 +486,7 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit("vip.select_pilots: error: no MARS zoo model is registered in "
                              f"{mlflow.get_registry_uri()}; train them with: python -m vip.train -m experiment=dl_zoo")
         for p, mv in versions:
-            pol = DLPolicy(registry.load_torch(f"models:/{mv.name}/{mv.version}"), name=mv.name)
+            pol = DLPolicy(registry.load_torch(f"models:/{mv.name}/{mv.version}"), name=mv.name, stochastic=True)
             feats = fly(pol, *fly_args)
             rows.append({"name": mv.name, "version": mv.version, "arch": p["arch"], "subset": p["subset"],
                          "window_s": p["window_s"], "future_s": p["future_s"],
@@ -397,27 +497,43 @@ def main(argv: list[str] | None = None) -> int:
         ctx["time_fly_s"] = time.perf_counter() - t0
         table = pd.DataFrame(rows)
         table, choice = select(table, ctx["references"])
+
+        def fly_candidate(r, spread):
+            pol = DLPolicy(registry.load_torch(f"models:/{r['name']}/{r['version']}"), name=r["name"],
+                           stochastic=True, spread=spread)
+            return fly(pol, *confirm_args)
+
+        confirm(table, choice, ctx["confirm_references"], fly_candidate, args.confirm_top, spreads)
         ctx["table"], ctx["choice"] = table, choice
         for g in GROUPS:
             r = table.loc[choice[g]["index"]]
             mv = registry.resolve(f"models:/{r['name']}/{r['version']}")
-            point_role(f"vip-twin-{g}-mars", f"{g}_mars", mv)
-            chosen[g] = parse_registered_name(r["name"])
+            point_role(f"vip-twin-{g}-mars", f"{g}_mars", mv, choice[g].get("spread", 1.0))
+            chosen[g] = {**parse_registered_name(r["name"]), "network": f"{r['name']}/{r['version']}"}
             print(f"[vip] {g}_mars → {r['label']} ({r['name']} v{r['version']})")
         report.parent.mkdir(parents=True, exist_ok=True)
         table.to_csv(report.with_name("pilot_features.csv"), index=False)
     else:
         for g in GROUPS:
             mv = registry.resolve(f"models:/vip-twin-{g}-mars@{g}_mars", "python -m vip.select_pilots")
-            chosen[g] = parse_registered_name(mv.tags["network"].split("/")[0])
+            chosen[g] = {**parse_registered_name(mv.tags["network"].split("/")[0]), "network": mv.tags["network"]}
 
     common = [f"profile={args.profile}", f"physics={args.physics}", *args.override]
     if "twins" in stages:
         for g in GROUPS:
             out = train(model_overrides(chosen[g], "vip", SUBSET_OF_GROUP[g])
-                        + [f"model.people_per_group={args.people_per_group}", f"seed={args.seed}", *common])
+                        + vip_twin_overrides(chosen[g], args.people_per_group, args.vip_lr)
+                        + [f"seed={args.seed}", *common])
             mv = registry.resolve(f"models:/{out['registered_name']}/{out['version']}")
-            point_role(f"vip-twin-{g}-vip", f"{g}_vip", mv)
+            module = registry.load_torch(f"models:/{mv.name}/{mv.version}")
+            people, _ = synthetic_people("vip", g, args.population_seed, args.people_per_group)
+            ref = fly_people(people, *confirm_args).mean()
+            sp, _, flights = best_spread(lambda x: fly(DLPolicy(module, f"{g}_vip", stochastic=True, spread=x),
+                                                       *confirm_args), ref, spreads)
+            point_role(f"vip-twin-{g}-vip", f"{g}_vip", mv, sp)
+            out["spread"] = sp
+            print(f"[vip] {g}_vip → {mv.name} v{mv.version}, spread {sp:g} ("
+                  + ", ".join(f"{x:g}: {100 * fidelity_error(f, ref):.0f} %" for x, f in flights.items()) + ")")
             ctx["trained"][f"{g}_vip"] = out
     if "assistant" in stages:
         out = train(model_overrides(chosen["good"], "mars", "good") + [f"seed={args.seed + 1}", *common])
@@ -433,12 +549,13 @@ def main(argv: list[str] | None = None) -> int:
                     mv = registry.resolve(f"models:/vip-twin-{g}-{src}@{twin}")
                 except registry.ModelNotRegistered:
                     continue
-                feats = fly(DLPolicy(registry.load_torch(f"models:/vip-twin-{g}-{src}@{twin}"), twin), *fly_args)
+                feats = fly(DLPolicy(registry.load_torch(f"models:/vip-twin-{g}-{src}@{twin}"), twin, stochastic=True,
+                                     spread=float(mv.tags.get("spread", 1.0))), *confirm_args)
                 if src == "mars":
                     per_person, ids = people_ids[("mars", g)]
                 else:
                     people, idl = synthetic_people("vip", g, args.population_seed, args.people_per_group)
-                    per_person, ids = fly_people(people, *fly_args), ", ".join(idl)
+                    per_person, ids = fly_people(people, *confirm_args), ", ".join(idl)
                 ref, rel, ok = fidelity_rows(feats, per_person)
                 ctx["fidelity"][twin] = {"twin": feats, "people": ref, "rel": rel, "ok": ok,
                                          "n_people": len(per_person), "ids": ids, "network": mv.tags.get("network")}

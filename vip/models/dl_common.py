@@ -135,16 +135,21 @@ class DeflectionRegressor(nn.Module):
         """Raw windows (B, n_steps, 3) → expected deflection (B,) in VIP sign (not clipped)."""
         return self._denormalize(self.forward_normalized(x), x)
 
-    def sample(self, x: torch.Tensor, u: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+    def sample(self, x: torch.Tensor, u: torch.Tensor, z: torch.Tensor, spread: float = 1.0) -> torch.Tensor:
         """One draw of the next deflection per window, from given randomness: u ~ U(0, 1) picks
         the component (inverse CDF of the weights), z ~ N(0, 1) the value within it. The caller
-        owns the generators, so draws are reproducible whatever the batch (B,) → (B,)."""
+        owns the generators, so draws are reproducible whatever the batch (B,) → (B,).
+
+        `spread` scales each component's SD (Graves' sampling bias). Why: a fitted mixture also
+        absorbs the network's own errors into its SDs, so a twin drawing at spread 1 is noisier
+        than the people it copies, and in closed loop that noise compounds into crashes;
+        `vip.select_pilots` picks the spread with the exemplar."""
         logw, mu, log_sigma = self.mixture(x)
         cdf = logw.exp().cumsum(-1)
         k = torch.searchsorted(cdf, (u * cdf[:, -1]).unsqueeze(-1).to(cdf.dtype)).clamp(max=mu.shape[1] - 1)
         m = mu.gather(1, k).squeeze(-1)
         s = log_sigma.gather(1, k).squeeze(-1).exp()
-        y = m + s * z if self.head == "mixture" else m
+        y = m + float(spread) * s * z if self.head == "mixture" else m
         return self._denormalize(y, x)
 
     def loss(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:

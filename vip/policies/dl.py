@@ -15,6 +15,8 @@ pulse, and the mean of "start, hold or end a pulse" is a motion nobody makes. Th
 each trial's own generator (given in `reset`, taken in blocks of `NOISE_BLOCK` updates per trial),
 so a trial's actions do not depend on the batch it runs in. For a point-head network, or with
 `stochastic: false` (assistant configs), the output is the network's mean and no draw is made.
+`spread` scales the components' SDs (see DeflectionRegressor.sample); null in a config means the
+value `vip.select_pilots` stored on the twin's registry version (tag `spread`), else 1.
 
 Config (`conf/pilot/*_mars.yaml`, `conf/assistant/*.yaml`):
     _target_: vip.policies.dl.dl_policy
@@ -36,7 +38,7 @@ SELECT_COMMAND = "python -m vip.select_pilots"
 class DLPolicy:
     """Stateless batch policy around a DeflectionRegressor (in eval mode)."""
 
-    def __init__(self, module, name: str = "dl", stochastic: bool = False):
+    def __init__(self, module, name: str = "dl", stochastic: bool = False, spread: float = 1.0):
         import torch
 
         self.module = module.eval()
@@ -50,6 +52,9 @@ class DLPolicy:
                              f"{self.window_samples} at {self.sample_rate_hz:g} Hz")
         self._torch = torch
         self.stochastic = bool(stochastic) and getattr(module, "head", "point") == "mixture"
+        self.spread = float(spread)
+        if not self.spread >= 0:
+            raise ValueError(f"{name}: spread={spread!r}: expected a number ≥ 0")
 
     def reset(self, n_trials: int, rngs: list[np.random.Generator]) -> None:
         self.n_trials = n_trials
@@ -78,7 +83,7 @@ class DLPolicy:
         with self._torch.no_grad():
             if self.stochastic:
                 uz = self._torch.from_numpy(self._draw(np.asarray(rows)).astype(np.float32))
-                y = self.module.sample(xt, uz[:, 0], uz[:, 1])
+                y = self.module.sample(xt, uz[:, 0], uz[:, 1], self.spread)
             else:
                 y = self.module(xt)
         return y.numpy().astype(np.float64)
@@ -93,10 +98,14 @@ def train_command_for(model: str) -> str:
     return command_for(name) or SELECT_COMMAND
 
 
-def dl_policy(model: str, name: str = "dl", train_command: str | None = None, stochastic: bool = False) -> DLPolicy:
+def dl_policy(model: str, name: str = "dl", train_command: str | None = None, stochastic: bool = False,
+              spread: float | None = None) -> DLPolicy:
     """Config target: load `model` from the registry (cached per process) and wrap it; with
     `stochastic`, a mixture-head twin samples its actions (see the module docstring)."""
-    from vip.registry import load_torch
+    from vip.registry import load_torch, resolve
 
-    module = load_torch(model, train_command or train_command_for(model))
-    return DLPolicy(module, name=name, stochastic=stochastic)
+    hint = train_command or train_command_for(model)
+    module = load_torch(model, hint)
+    if spread is None:
+        spread = float(resolve(model, hint).tags.get("spread", 1.0)) if stochastic else 1.0
+    return DLPolicy(module, name=name, stochastic=stochastic, spread=spread)

@@ -117,6 +117,12 @@ def validate(cfg) -> None:
     need(isinstance(m.get("variant", ""), str) and all(ch.isalnum() or ch == "_" for ch in m.get("variant", "")),
          "variant", "letters, digits or _ (a name suffix)")
     need(isinstance(m.get("lr"), (int, float)) and m["lr"] > 0, "lr", "a learning rate > 0")
+    sr = m.get("sample_rate_hz")
+    need(sr is None or (isinstance(sr, (int, float)) and not isinstance(sr, bool) and sr > 0), "sample_rate_hz",
+         "null (the data's own rate) or a rate in Hz that divides it")
+    init = m.get("init_from")
+    need(init is None or (isinstance(init, str) and init.startswith("models:/")), "init_from",
+         "null or a registered model URI models:/<name>/<version>")
     ppg = m.get("people_per_group")
     need(ppg is None or (isinstance(ppg, int) and ppg >= 1), "people_per_group", "null or an integer ≥ 1")
     budgets = m.get("budget", {})
@@ -255,6 +261,28 @@ def build_module(m: dict, rate_hz: float):
                  n_components=int(m.get("n_components", 5)))
 
 
+def warm_start(fresh, uri: str):
+    """A copy of the registered model `uri` to continue training from, checked against the fresh
+    module the config asks for (architecture, rate, window, horizon, head must match). It keeps
+    the normalisation it was trained with: its weights only make sense in those units. Why: a
+    VIP twin learns from 3 people (≈ 18 min of data); from scratch it overfits within an epoch,
+    started from the selected MARS twin it only has to adapt."""
+    import copy
+
+    from vip import registry
+
+    base = registry.load_torch(uri)
+    a, b = fresh.describe(), base.describe()
+    for key in ("arch", "sample_rate_hz", "window_s", "future_s", "n_steps", "residual", "head", "n_components"):
+        if a.get(key) != b.get(key):
+            raise ValueError(f"model.init_from={uri}: its {key} is {b.get(key)!r}, the config asks for {a.get(key)!r}")
+    if sum(p.numel() for p in base.parameters()) != sum(p.numel() for p in fresh.parameters()):
+        raise ValueError(f"model.init_from={uri}: its layer sizes differ from the config's")
+    module = copy.deepcopy(base)
+    module.subset, module.source = fresh.subset, fresh.source
+    return module
+
+
 def trainer(cfg) -> dict:
     """vip.train entry: data → windows → fit → test → log + register. Returns the test metrics."""
     import mlflow
@@ -276,14 +304,18 @@ def trainer(cfg) -> dict:
                           people_per_group=m.get("people_per_group"),
                           max_trials_per_person=budget.get("max_trials_per_person"),
                           validation_fraction=float(m.get("validation_fraction", 0.1)),
-                          test_fraction=float(m.get("test_fraction", 0.1)), pad=str(m.get("pad", "edge")))
+                          test_fraction=float(m.get("test_fraction", 0.1)), pad=str(m.get("pad", "edge")),
+                          sample_rate_hz=m.get("sample_rate_hz"))
     rate = float(c["data"][m["source"]].get("rate_hz") or 0) or None
     splits, rate = dd.make_splits(frame, spec, seed=int(m.get("split_seed", 0)), sample_rate_hz=rate)
     t_data = time.perf_counter() - t0
 
     torch.manual_seed(seed)
     module = build_module(m, rate)
-    module.fit_normalization(*dd.input_statistics(splits["train"], seed=seed, residual=module.residual))
+    if m.get("init_from"):
+        module = warm_start(module, str(m["init_from"]))
+    else:
+        module.fit_normalization(*dd.input_statistics(splits["train"], seed=seed, residual=module.residual))
     mlflow.set_tags({"vip.registered_name": name, "vip.train_command": cmd})
     mlflow.log_params({"n_train_windows": len(splits["train"]), "n_validation_windows": len(splits["validation"]),
                        "n_test_windows": len(splits["test"]), "n_steps": module.n_steps,

@@ -177,6 +177,16 @@ class Windows:
                        self.n_steps, self.n_future)
 
 
+def _balancing_rows(frame: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(trial code, is a balancing row, predecessor is a balancing row of the same trial) per row;
+    a balancing segment starts where the second is true and the third false."""
+    trial = _trial_codes(frame)
+    ok = frame["phase"].to_numpy() == PHASE_BALANCE
+    prev_ok = np.zeros(len(frame), dtype=bool)
+    prev_ok[1:] = ok[:-1] & (trial[1:] == trial[:-1])
+    return trial, ok, prev_ok
+
+
 def build_windows(frame: pd.DataFrame, n_steps: int, n_future: int = 1, pad: str = "edge"
                   ) -> tuple[Windows, np.ndarray]:
     """Every valid window of the frame (rows in time order within each trial).
@@ -190,13 +200,8 @@ def build_windows(frame: pd.DataFrame, n_steps: int, n_future: int = 1, pad: str
     data = frame[list(FEATURES)].to_numpy(np.float32)
     if not np.isfinite(data).all():
         raise ValueError("non-finite θ, ω or d in the training frame")
-    trial = _trial_codes(frame)
-    phase = frame["phase"].to_numpy()
-    ok = phase == PHASE_BALANCE
+    trial, ok, prev_ok = _balancing_rows(frame)
     n = len(frame)
-    # segment starts: a balancing row whose predecessor is not a balancing row of the same trial
-    prev_ok = np.zeros(n, dtype=bool)
-    prev_ok[1:] = ok[:-1] & (trial[1:] == trial[:-1])
     starts = np.flatnonzero(ok & ~prev_ok)
     next_ok = np.zeros(n, dtype=bool)
     next_ok[:-1] = ok[1:] & (trial[1:] == trial[:-1])
@@ -227,6 +232,22 @@ def build_windows(frame: pd.DataFrame, n_steps: int, n_future: int = 1, pad: str
     return Windows(view, anchors, targets, last_rows, n_steps, n_future), trial[last_rows]
 
 
+def decimate(frame: pd.DataFrame, every: int) -> pd.DataFrame:
+    """Every `every`-th balancing row of each balancing segment (counted from the segment's first
+    row), every other row kept: segment boundaries (trial starts, crashes, resets) stay where they
+    were, so windows still never cross one. `every` = 1 returns the frame."""
+    if every < 1:
+        raise ValueError(f"every={every!r}: expected a whole number ≥ 1")
+    if every == 1:
+        return frame
+    _, ok, prev_ok = _balancing_rows(frame)
+    n = len(frame)
+    start = ok & ~prev_ok
+    seg_start_row = np.maximum.accumulate(np.where(start, np.arange(n), 0))
+    keep = ~ok | ((np.arange(n) - seg_start_row) % every == 0)
+    return frame.loc[keep]
+
+
 def trial_index(frame: pd.DataFrame) -> list[tuple]:
     """(subject, day, trial) of each trial code returned by `build_windows`."""
     return [(s, int(d), int(t)) for s, d, t in trial_table(frame).itertuples(index=False, name=None)]
@@ -254,14 +275,21 @@ class DatasetSpec:
     validation_fraction: float = 0.1
     test_fraction: float = 0.1
     pad: str = "edge"
+    sample_rate_hz: float | None = None  # train at this rate (decimating the data); None: the data's own
 
 
 def make_splits(frame: pd.DataFrame, spec: DatasetSpec, seed: int = 0,
                 sample_rate_hz: float | None = None) -> tuple[dict[str, Windows], float]:
-    """Subset → windows → trial split. Returns ({split: Windows}, sample_rate_hz)."""
+    """Subset → [decimation] → windows → trial split. Returns ({split: Windows}, the windows' rate in Hz)."""
     rate = sample_rate_hz or sample_rate_of(frame)
     sub = contiguous_trials(select_subset(frame, spec.subset, spec.people_per_group))
     sub = first_trials(sub, spec.max_trials_per_person)
+    if spec.sample_rate_hz is not None and abs(spec.sample_rate_hz - rate) > 1e-9:
+        every = rate / spec.sample_rate_hz
+        if every < 1 - 1e-9 or abs(every - round(every)) > 1e-6:
+            raise ValueError(f"sample_rate_hz={spec.sample_rate_hz:g}: expected the data's rate ({rate:g} Hz) "
+                             "divided by a whole number")
+        sub, rate = decimate(sub, int(round(every))), float(spec.sample_rate_hz)
     n_steps = window_samples(spec.window_s, rate)
     n_future = future_samples(spec.future_s, rate)
     win, codes = build_windows(sub, n_steps, n_future, spec.pad)

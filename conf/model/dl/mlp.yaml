@@ -13,6 +13,8 @@ future_s: 0.0                  # 0: predict the next sample; 0.1 with the 0.3-s 
 subset: good_med_bad           # good | med | bad | good_med | good_med_bad
 source: mars                   # mars | vip: which human data (data.<source>.path)
 people_per_group: null         # null: everybody in the subset; the VIP twins use 3 per group
+sample_rate_hz: null           # null: train at the data's own rate; else decimate to this rate (must divide it)
+init_from: null                # null: fresh weights; models:/<name>/<version>: continue from that model (VIP twins)
 variant: ""                    # name suffix for a second instance (e.g. the assistant copy of a pilot)
 lr: 1.0e-3                     # Adam; loss: mixture NLL (head: mixture) or the study's Huber, delta 1 (head: point)
 min_delta: 1.0e-4              # early stopping on validation NLL (mixture) or MAE (point)
