@@ -259,3 +259,19 @@ def test_a_narrower_spread_narrows_a_twins_draws():
     assert float(narrow.std()) == pytest.approx(0.5 * float(wide.std()), rel=1e-4) and float(none.std()) < 1e-6
     with pytest.raises(ValueError, match="spread=-1"):
         DLPolicy(m, "twin", stochastic=True, spread=-1)
+
+
+def test_confirmation_looks_outside_the_cluster_when_no_cluster_member_passes():
+    import pandas as pd
+
+    from vip import select_pilots as sp
+
+    people = pd.Series({k: 10.0 for k in sp.FEATURES})
+    table = pd.DataFrame([{"name": n} for n in ("hover", "near", "far")])
+    ch = {"ranked": [0], "matching": [1, 2, 0], "in_cluster": {0}}
+    feats = {"hover": people * 0.2, "near": people * 1.1, "far": people * 2.0}
+    sp.confirm(table, {"good": ch}, {"good": people}, lambda r, s: feats[r["name"]], top=1)
+    assert ch["index"] == 1 and ch["outside_cluster"] and set(k[0] for k in ch["confirmed"]) == {0, 1}
+    ch = {"ranked": [1], "matching": [1, 2], "in_cluster": {1}}   # the cluster member passes: nobody else flies
+    sp.confirm(table, {"good": ch}, {"good": people}, lambda r, s: feats[r["name"]], top=1)
+    assert ch["index"] == 1 and not ch["outside_cluster"] and set(k[0] for k in ch["confirmed"]) == {1}

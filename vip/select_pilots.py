@@ -229,7 +229,9 @@ def select(table: pd.DataFrame, references: dict[str, pd.Series]) -> tuple[pd.Da
         if fallback or outside:
             pool = matching
         ranked = [table.index[i] for i in np.flatnonzero(pool)[np.argsort(score[pool], kind="stable")]]
-        choice[g] = {"index": ranked[0], "ranked": ranked, "fallback": fallback, "outside_cluster": outside,
+        everywhere = [table.index[i] for i in np.flatnonzero(matching)[np.argsort(score[matching], kind="stable")]]
+        choice[g] = {"index": ranked[0], "ranked": ranked, "matching": everywhere, "fallback": fallback,
+                     "outside_cluster": outside, "in_cluster": set(table.index[(table["cluster"] == g).to_numpy()]),
                      "reference": "synthetic people" if ref is not None else "cluster centroid"}
     return table, choice
 
@@ -238,17 +240,32 @@ def confirm(table: pd.DataFrame, choice: dict, references: dict, fly_candidate, 
             spreads: tuple[float, ...] = (1.0,)) -> None:
     """Re-fly the `top` best candidates of each group with more trials (3 trials put a Good
     group's ~5 crashes at ±45 % Poisson noise), each at every sampling `spread`, and re-rank the
-    (candidate, spread) pairs on those flights; updates `choice[g]` in place (index, spread,
+    (candidate, spread) pairs on those flights. If none is within TOLERANCE, the `top` best
+    models of the matching subset outside the pool are flown too and the choice is marked
+    `outside_cluster` when one of them wins. Updates `choice[g]` in place (index, spread,
     confirmed flights). `fly_candidate(row, spread)` → solo features."""
     for g, ch in choice.items():
         ref = references.get(g)
         if ref is None:
             continue
-        flights = {(i, sp): fly_candidate(table.loc[i], sp) for i in ch["ranked"][:max(top, 1)] for sp in spreads}
+        order = ch["ranked"] + [i for i in ch.get("matching", []) if i not in ch["ranked"]]
+        flights = {}
+
+        def fly_all(indices):
+            for i in indices:
+                for sp in spreads:
+                    flights[(i, sp)] = fly_candidate(table.loc[i], sp)
+
+        fly_all(ch["ranked"][:max(top, 1)])
         errs = {key: fidelity_error(f, ref) for key, f in flights.items()}
-        best = min(errs, key=lambda k: (errs[k], ch["ranked"].index(k[0]), -k[1]))
+        if min(errs.values()) > TOLERANCE:
+            fly_all([i for i in ch.get("matching", []) if i not in ch["ranked"]][:max(top, 1)])
+            errs = {key: fidelity_error(f, ref) for key, f in flights.items()}
+        best = min(errs, key=lambda k: (errs[k], order.index(k[0]), -k[1]))
         ch["index"], ch["spread"] = best
         ch["confirmed"] = {key: {"error": errs[key], **flights[key]} for key in flights}
+        if "in_cluster" in ch:
+            ch["outside_cluster"] = best[0] not in ch["in_cluster"]
 
 
 def best_spread(fly_at, ref, spreads: tuple[float, ...]) -> tuple[float, dict, dict]:
