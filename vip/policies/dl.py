@@ -7,7 +7,7 @@ training rate, window and horizon (`sample_rate_hz`, `window_s`, `future_s`, rea
 module), so the engine resamples for it (a 50-Hz MARS model acts every 4th 5-ms step and sees
 samples 20 ms apart), and it selects the three columns by name — omega from the OMEGA column,
 never a copy of theta (REF's [theta, theta, d] swap). The whole batch goes through one forward
-call under `torch.no_grad`. The output is the predicted deflection (the engine clips it).
+call under `torch.inference_mode`. The output is the predicted deflection (the engine clips it).
 
 `stochastic` (pilot configs: true): a twin whose network has a mixture head (vip.models.dl_common)
 acts with one draw from its predictive distribution per update instead of the mean — people
@@ -80,7 +80,7 @@ class DLPolicy:
     def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(window[:, :, INPUT_COLUMNS], dtype=np.float32)
         xt = self._torch.from_numpy(x)
-        with self._torch.no_grad():
+        with self._torch.inference_mode():
             if self.stochastic:
                 uz = self._torch.from_numpy(self._draw(np.asarray(rows)).astype(np.float32))
                 y = self.module.sample(xt, uz[:, 0], uz[:, 1], self.spread)

@@ -4,7 +4,7 @@ Contract (REF's RL models, `vip.envs`): observation [cos θ, sin θ, ω] (rad, r
 the current state, action in [−1, 1] in the VIP sign, at 50 Hz. The assistant acts with the
 model's deterministic action (REF sampled SAC's stochastic policy; DESIGN: deterministic unless
 asked). The engine calls `act` once per 50-Hz update for the whole batch of trials (1500 times per
-30-s cell), so the SB3 policy network is called directly on the batch under `torch.no_grad`
+30-s cell), so the SB3 policy network is called directly on the batch under `torch.inference_mode`
 instead of going through `model.predict` (no per-call space checks or numpy round trips).
 
 Builders for `conf/assistant/*.yaml` (`_target_` + the other keys as keyword arguments):
@@ -81,7 +81,7 @@ class SB3Actor:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """obs (B, 3) float32 → first action component (B,) float64, in the action space's units."""
-        with self._torch.no_grad():
+        with self._torch.inference_mode():
             a = self._forward(self._torch.as_tensor(obs, dtype=self._torch.float32))
         a = a.numpy().reshape(len(obs), -1)
         if getattr(self.policy, "squash_output", False):  # tanh output in [−1, 1] → action bounds,

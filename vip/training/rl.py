@@ -202,7 +202,17 @@ def _new_model(m: Mapping, venv, seed: int):
     noise = NormalActionNoise(mean=np.zeros(n_act), sigma=sigma * np.ones(n_act)) if sigma > 0 else None
     hp = _hyperparams(m)
     policy = hp.pop("policy")
-    return sb3_class(ALGOS[m["algo"]])(policy, venv, action_noise=noise, seed=seed, device="cpu", verbose=0, **hp)
+    model = sb3_class(ALGOS[m["algo"]])(policy, venv, action_noise=noise, seed=seed, device="cpu", verbose=0, **hp)
+    return quiet_logger(model)
+
+
+def quiet_logger(model):
+    """Give an SB3 model a logger without outputs: SB3's default makes a fresh `SB3-<time>`
+    folder in the temp directory on every `learn()`; the curves go to MLflow instead."""
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 # ---------------------------------------------------------------------------------------------
