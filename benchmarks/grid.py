@@ -3,9 +3,14 @@
 Runs `python -m vip.run -m experiment=<experiment> trial.n_trials=N` into a fresh MLflow store
 in a scratch directory (the registered models are read from the project's store through
 `tracking.registry_uri`, so train them first: make models pilots), then prints the sweep's wall
-time, the per-cell wall (run start → end), and the share of time spent outside the simulation
-(process start-up, model loading, logging): 1 − Σ simulate / (workers × wall).
-Usage: python benchmarks/grid.py [--experiment digital_twins] [--trials 3 30] [--workers 2]
+time, the per-cell wall, and the share of time spent outside the simulation (process start-up,
+composing configs, model loading, logging): 1 − Σ simulate / (workers × wall).
+Cells simulated together (a cell group, `assistants=[...]`; tag `vip.cell_group`) share one wall:
+the group's first run start → last run end, divided by its cells, is each cell's wall; a cell
+run alone has its own run start → end. Σ simulate is the sum of the runs' `time_simulate_s`
+(a grouped cell's share of its group's one engine call, so the shares add up to the calls).
+Usage: python benchmarks/grid.py [--experiment digital_twins] [--trials 3 30] [--workers 2] [-- override ...]
+e.g. python benchmarks/grid.py --trials 3 -- 'assistants=[none,sac],[ddpg,pd]'
 """
 from __future__ import annotations
 
@@ -38,9 +43,14 @@ def sweep(experiment: str, n_trials: int, workers: int, extra: list[str]) -> dic
             raise SystemExit(f"grid benchmark: the sweep failed (exit {r.returncode})")
         mlflow.set_tracking_uri(store)
         runs = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
-    per_cell = (runs["end_time"] - runs["start_time"]).dt.total_seconds()
+    group = runs["tags.vip.cell_group"] if "tags.vip.cell_group" in runs else runs["run_id"]
+    runs = runs.assign(group=group.fillna(runs["run_id"]))
+    by = runs.groupby("group")
+    group_wall = (by["end_time"].max() - by["start_time"].min()).dt.total_seconds()
+    per_cell = group_wall / by.size()  # one value per group (per cell run alone)
     sim = runs["metrics.time_simulate_s"].sum()
-    return {"cells": len(runs), "wall_s": wall, "cell_mean_s": per_cell.mean(), "cell_max_s": per_cell.max(),
+    return {"cells": len(runs), "groups": len(group_wall), "wall_s": wall,
+            "cell_mean_s": group_wall.sum() / len(runs), "cell_max_s": per_cell.max(),
             "simulate_s": sim, "outside_share": 1 - sim / (workers * wall)}
 
 
@@ -52,11 +62,11 @@ def main() -> None:
     ap.add_argument("extra", nargs="*", help="more Hydra overrides")
     a = ap.parse_args()
     results = {n: sweep(a.experiment, n, a.workers, a.extra) for n in a.trials}
-    print(f"{'trials':>6} {'cells':>6} {'wall s':>8} {'cell mean s':>11} {'cell max s':>10} {'simulate s':>10} "
-          f"{'outside sim':>11}")
+    print(f"{'trials':>6} {'cells':>6} {'groups':>6} {'wall s':>8} {'cell mean s':>11} {'cell max s':>10} "
+          f"{'simulate s':>10} {'outside sim':>11}")
     for n, r in results.items():
-        print(f"{n:>6} {r['cells']:>6} {r['wall_s']:>8.1f} {r['cell_mean_s']:>11.2f} {r['cell_max_s']:>10.2f} "
-              f"{r['simulate_s']:>10.1f} {r['outside_share']:>10.0%}")
+        print(f"{n:>6} {r['cells']:>6} {r['groups']:>6} {r['wall_s']:>8.1f} {r['cell_mean_s']:>11.2f} "
+              f"{r['cell_max_s']:>10.2f} {r['simulate_s']:>10.1f} {r['outside_share']:>10.0%}")
     if len(results) >= 2:
         lo, hi = min(results), max(results)
         print(f"{hi}-trial grid / {lo}-trial grid wall: {results[hi]['wall_s'] / results[lo]['wall_s']:.2f}× "

@@ -1,6 +1,8 @@
 # One cell of the co-performance study: pilot × assistant × crash predictor × trial parameters.
 #   python -m vip.run pilot=pd assistant=pd
 #   python -m vip.run -m pilot=pd assistant=none,pd trial.seed=0,1,2
+#   python -m vip.run -m pilot=pd,human_good 'assistants=[none,pd]'   # 2 cell groups of 2 cells
+#   python -m vip.run 'pilots=[pd,human_good]' 'assistants=[none,pd]'  # 1 cell group of 4 cells
 defaults:
   - physics: pyvip
   - trial: default
@@ -14,6 +16,13 @@ defaults:
 
 # Rerun a cell even if the store already holds a FINISHED run with the same resume key.
 force: false
+# Cell groups. null, null: the job is one cell. Lists of options (assistants=[none,pd,sac],
+# pilots=[pd,human_good]): the job is every listed pilot (or `pilot`) × every listed assistant
+# (or `assistant`), simulated together — each pilot and assistant network evaluated once per
+# update for all the cells it is in, the crash predictor once for all — and logged as one run
+# per cell, the same run (config, resume key) the cell gets as a job of its own.
+pilots: null
+assistants: null
 
 hydra:
   run:

@@ -4,6 +4,13 @@
 #   python -m vip.run -m experiment=digital_twins          (make grid)
 #   python -m vip.run -m experiment=digital_twins trial.n_trials=30
 # Trial i of every cell of a pilot shares its seed, so assisted and solo trials pair.
+#
+# The cells run as 2 cell groups (one job per worker), each all 6 pilots × half of the assistants:
+# every pilot and every assistant network is then evaluated once per update for all the cells it
+# is in (the crash predictor once for all 66), which is what makes the grid fast; the runs, their
+# names and resume keys are those of one job per cell. One group per pilot (pilot × all 22) was
+# measured slower: each assistant then runs once per cell. To run a subset:
+#   python -m vip.run -m experiment=digital_twins 'pilots=[good_mars]' 'assistants=[none,sac]'
 defaults:
   - override /crash_predictor: gru
 
@@ -14,14 +21,11 @@ trial:
   seed: 0
 tracking:
   log_plots: false             # phase plots are drawn by the report from the stored trial logs
+pilots: [good_vip, med_vip, bad_vip, good_mars, med_mars, bad_mars]
 
 hydra:
   sweeper:
     params:
-      pilot: good_mars,med_mars,bad_mars,good_vip,med_vip,bad_vip
-      assistant: >-
-        none,sac,ddpg,sac_bc,ddpg_bc,sac_airl,
-        mlp_g_0.2,mlp_g_0.3f0.1,mlp_g_0.5,mlp_gmb_0,
-        rnn_g_0.2,rnn_g_0.3f0.1,rnn_g_0.5,rnn_gmb_0.2,
-        lstm_g_0.2,lstm_g_0.3f0.1,lstm_g_0.5,lstm_gmb_0.2,
-        gru_g_0.2,gru_g_0.3f0.1,gru_g_0.5,gru_gmb_0.2
+      assistants: >-
+        [none,sac,ddpg,mlp_g_0.2,mlp_g_0.5,rnn_g_0.2,rnn_g_0.5,lstm_g_0.2,lstm_g_0.5,gru_g_0.3f0.1,gru_gmb_0.2],
+        [sac_bc,ddpg_bc,sac_airl,mlp_g_0.3f0.1,mlp_gmb_0,rnn_g_0.3f0.1,rnn_gmb_0.2,lstm_g_0.3f0.1,lstm_gmb_0.2,gru_g_0.2,gru_g_0.5]

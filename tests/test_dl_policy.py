@@ -275,3 +275,27 @@ def test_confirmation_looks_outside_the_cluster_when_no_cluster_member_passes():
     ch = {"ranked": [1], "matching": [1, 2], "in_cluster": {1}}   # the cluster member passes: nobody else flies
     sp.confirm(table, {"good": ch}, {"good": people}, lambda r, s: feats[r["name"]], top=1)
     assert ch["index"] == 1 and not ch["outside_cluster"] and set(k[0] for k in ch["confirmed"]) == {1}
+
+
+def test_a_moved_twin_alias_or_a_new_spread_changes_the_cells_resume_key(store):
+    import mlflow
+
+    from vip import registry, select_pilots, tracking
+    from vip.run import semantic_config
+
+    with mlflow.start_run(experiment_id=store):
+        a = registry.log_torch(lstm_50hz(seed=5), "vip-dl-lstm-good-w0.2-mars")
+        b = registry.log_torch(lstm_50hz(seed=6), "vip-dl-lstm-good-w0.2-mars")
+    c = {"physics": {}, "trial": {}, "assistant": {"name": "none"}, "crash_predictor": {"name": "none"},
+         "pilot": {"name": "good_mars", "model": "models:/vip-twin-good-mars@good_mars", "stochastic": True}}
+
+    def key():
+        return tracking.resume_key(semantic_config(c))
+
+    select_pilots.point_role("vip-twin-good-mars", "good_mars", a, spread=1.0)
+    k1 = key()
+    assert key() == k1
+    select_pilots.point_role("vip-twin-good-mars", "good_mars", a, spread=0.5)
+    k2 = key()
+    select_pilots.point_role("vip-twin-good-mars", "good_mars", b, spread=0.5)
+    assert len({k1, k2, key()}) == 3

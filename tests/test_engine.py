@@ -1,10 +1,15 @@
-"""Lockstep engine: determinism, common random numbers, windows at each policy's own rate."""
+"""Lockstep engine: determinism, common random numbers, windows at each policy's own rate,
+several cells in one call."""
+import dataclasses
+
 import numpy as np
 import pytest
 
+from vip.data.synthetic import human_pilot
 from vip.policies.analytic import PDAssistant, PDPilot
 from vip.policies.base import D, OMEGA, THETA, StatelessPolicy, window_samples
-from vip.sim.engine import CrashGate, TrialParams, simulate
+from vip.sim.engine import CrashGate, TrialParams, simulate, simulate_cells
+from vip.sim.log import TrialLog
 from vip.sim.physics import PhysicsParams
 
 P = PhysicsParams()
@@ -102,3 +107,114 @@ def test_shapes(n):
     log = simulate(P, TrialParams(n_trials=n, duration_s=0.5), PDPilot())
     assert log.theta_rad.shape == (n, 100)
     assert len(log.to_frame()) == n * 100
+
+
+class AnglePredictor(StatelessPolicy):
+    """A deterministic stand-in crash predictor: P(crash) rises with |θ| and |ω| of the newest sample."""
+
+    sample_rate_hz, window_s = 50.0, 1.0
+
+    @property
+    def window_samples(self):
+        return window_samples(self.window_s, self.sample_rate_hz, include_current=False)
+
+    def act(self, window, rows):
+        now = window[:, -1, :]
+        return 1.0 / (1.0 + np.exp(-(8 * np.abs(now[:, THETA]) + 2 * np.abs(now[:, OMEGA]) - 3.0)))
+
+
+class RowsRecorder(PDAssistant):
+    """A PD assistant that keeps, per update, the rows it was asked about and its reset size."""
+
+    def reset(self, n_trials, rngs):
+        super().reset(n_trials, rngs)
+        self.reset_sizes = getattr(self, "reset_sizes", []) + [(n_trials, len(rngs))]
+        self.seen, self.crashed = set(), set()
+
+    def act(self, window, rows):
+        assert window.shape[0] == len(rows)
+        self.seen.update(rows.tolist())
+        return super().act(window, rows)
+
+    def on_crash(self, rows):
+        self.crashed.update(rows.tolist())
+
+
+def assert_logs_equal(a: TrialLog, b: TrialLog):
+    for f in dataclasses.fields(TrialLog):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            assert x.shape == y.shape, f.name
+            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), f.name
+        else:
+            assert x == y, f.name
+
+
+ASSISTANTS = [lambda: None, lambda: PDAssistant(), lambda: PDAssistant(kp=0.6, kd=0.05),
+              lambda: None, lambda: PDAssistant(kp=0.1, kd=0.3, sample_rate_hz=200.0)]
+PILOTS = {"pd": lambda: PDPilot(kp=0.5, kd=0.15, delay_s=0.36, noise_sd=0.15),
+          "human": lambda: human_pilot("bad", person=1)}
+
+
+@pytest.mark.parametrize("pilot", sorted(PILOTS))
+@pytest.mark.parametrize("evaluate", ["gated", "always", None])
+def test_batched_cells_equal_separate_cells(pilot, evaluate):
+    trial = TrialParams(n_trials=3, duration_s=8, seed=11, first_trial=2)
+    gate = (lambda: CrashGate(AnglePredictor(), evaluate=evaluate)) if evaluate else (lambda: None)
+    batched = simulate_cells(P, trial, PILOTS[pilot](), [make() for make in ASSISTANTS], gate())
+    assert len(batched) == len(ASSISTANTS)
+    for c, make in enumerate(ASSISTANTS):
+        alone = simulate(P, trial, PILOTS[pilot](), make(), gate())
+        assert_logs_equal(batched[c], alone)
+    # the comparison can fail: cells really differ, and assistance really happened
+    assert not np.array_equal(batched[0].theta_rad, batched[1].theta_rad)
+    assert (batched[1].actor == 3).any() and (batched[4].actor == 3).any()
+    assert (batched[0].actor == 1).all() and np.isnan(batched[3].assistant_action).all()
+    assert batched[0].crash.any()  # crashes and resets inside a batch are exercised too
+
+
+def test_each_assistant_sees_only_its_own_rows_by_global_index():
+    trial = TrialParams(n_trials=2, duration_s=6, seed=0)
+    rec = [RowsRecorder(kp=3.0, kd=0.0), RowsRecorder(kp=3.0, kd=0.0)]  # over-corrects: crashes
+    logs = simulate_cells(P, trial, PDPilot(delay_s=0.45), [None, rec[0], rec[1]])
+    assert rec[0].reset_sizes == [(6, 6)] and rec[1].reset_sizes == [(6, 6)]
+    assert rec[0].seen == {2, 3} and rec[1].seen == {4, 5}
+    assert rec[1].crashed and rec[1].crashed <= {4, 5}
+    assert rec[1].crashed == {4 + i for i in np.flatnonzero(logs[2].crash.any(axis=1))}
+
+
+def test_shared_policy_objects_serve_all_their_cells_in_one_call_per_update():
+    """Cells of two pilots and two assistants: each object is called once per update for all the
+    rows of its cells, and every cell's log is the one it gets alone."""
+    trial = TrialParams(n_trials=2, duration_s=5, seed=4)
+    pd_pilot, human = PILOTS["pd"](), PILOTS["human"]()
+    helper, stiff = RowsRecorder(), RowsRecorder(kp=0.6, kd=0.05, sample_rate_hz=100.0)
+    calls = {id(helper): 0, id(stiff): 0}
+    for a in (helper, stiff):
+        def counted(window, rows, a=a, act=a.act):
+            calls[id(a)] += 1
+            return act(window, rows)
+        a.act = counted
+    cells = [(pd_pilot, None), (pd_pilot, helper), (pd_pilot, stiff), (human, None), (human, helper),
+             (human, stiff)]
+    gate = CrashGate(AnglePredictor())
+    logs = simulate_cells(P, trial, [q for q, _ in cells], [a for _, a in cells], gate)
+    assert helper.seen == {2, 3, 8, 9} and stiff.seen == {4, 5, 10, 11}
+    assert calls == {id(helper): 5 * 50, id(stiff): 5 * 100}  # once per update, not once per cell
+    assert helper.reset_sizes == [(12, 12)]
+    alone = [(PILOTS["pd"], None), (PILOTS["pd"], PDAssistant), (PILOTS["pd"], lambda: PDAssistant(
+        kp=0.6, kd=0.05, sample_rate_hz=100.0)), (PILOTS["human"], None), (PILOTS["human"], PDAssistant),
+        (PILOTS["human"], lambda: PDAssistant(kp=0.6, kd=0.05, sample_rate_hz=100.0))]
+    for c, (make_pilot, make_assistant) in enumerate(alone):
+        a = make_assistant() if make_assistant else None
+        assert_logs_equal(logs[c], simulate(P, trial, make_pilot(), a, CrashGate(AnglePredictor())))
+    assert not np.array_equal(logs[1].d, logs[4].d)  # the two pilots really differ
+    assert (logs[1].actor == 3).any() and (logs[5].actor == 3).any()
+
+
+def test_a_pilot_object_cannot_also_be_an_assistant():
+    q = PDPilot()
+    with pytest.raises(ValueError, match="both a pilot and an assistant"):
+        simulate_cells(P, TrialParams(n_trials=1, duration_s=0.1), q, [None, q])
+    with pytest.raises(ValueError, match="2 pilots for 3 cells"):
+        simulate_cells(P, TrialParams(n_trials=1, duration_s=0.1), [q, q], [None, None, None])

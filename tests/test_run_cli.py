@@ -75,3 +75,106 @@ def test_failing_cell_is_recorded_failed_and_the_sweep_goes_on(tmp_path):
     assert sorted(cells["status"]) == ["FAILED", "FINISHED"]
     failed = cells[cells["status"] == "FAILED"].iloc[0]
     assert "TypeError" in failed["tags.vip.error"] or "ufunc" in failed["tags.vip.error"]
+
+
+GROUP = ["pilot=pd,human_good", "trial.duration_s=3", "trial.n_trials=2"]
+
+
+def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skips(tmp_path):
+    r = vip_run(tmp_path, "-m", *GROUP, "assistants=[none,pd]")
+    assert r.returncode == 0, r.stderr[-2000:]
+    runs, cells = cell_runs(tmp_path)
+    assert len(runs[runs["tags.vip.kind"] == "sweep"]) == 1 and len(cells) == 4
+    assert set(cells["status"]) == {"FINISHED"}
+    assert sorted(cells["tags.mlflow.runName"]) == ["human_good/none", "human_good/pd", "pd/none", "pd/pd"]
+    for _, row in cells.iterrows():
+        pilot, assistant = row["tags.mlflow.runName"].split("/")
+        assert (row["tags.vip.pilot"], row["tags.vip.assistant"], row["params.assistant.name"]) == (
+            pilot, assistant, assistant)
+        assert row["tags.vip.kind"] == "cell" and row["metrics.group_cells"] == 2
+        assert row["metrics.time_simulate_s"] == pytest.approx(row["metrics.group_time_simulate_s"] / 2)
+    # one cell group per pilot: its two cells share the group tag and the solo baseline
+    assert cells.groupby("tags.vip.pilot")["tags.vip.cell_group"].nunique().tolist() == [1, 1]
+    assert cells["tags.vip.cell_group"].nunique() == 2
+    assisted = cells[cells["tags.vip.assistant"] == "pd"]
+    solo = cells[cells["tags.vip.assistant"] == "none"].set_index("tags.vip.pilot")["run_id"]
+    assert (assisted["tags.vip.diffs_solo_run"].to_numpy() == solo[assisted["tags.vip.pilot"]].to_numpy()).all()
+    assert assisted["metrics.diff_crashes"].notna().all()
+
+    # a rerun skips every cell, also as one group of both pilots (same cells, same resume keys)
+    r = vip_run(tmp_path, "-m", "pilots=[pd,human_good]", *GROUP[1:], "assistants=[none,pd]")
+    assert r.returncode == 0 and r.stdout.count("skipped") == 4, r.stderr[-2000:]
+    assert len(cell_runs(tmp_path)[1]) == 4
+
+    # each cell run is the run of `pilot=P assistant=A` as a single cell: config (params),
+    # resume key and numbers (exact: analytic and synthetic-human policies)
+    from hydra import compose, initialize_config_dir
+    from vip import tracking
+    from vip.run import CONF_DIR, prepare_cell, simulate_cell
+
+    client = mlflow.MlflowClient()
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        for _, row in cells.iterrows():
+            pilot, assistant = row["tags.mlflow.runName"].split("/")
+            cell = prepare_cell(compose(config_name="config", overrides=[
+                f"pilot={pilot}", f"assistant={assistant}", *GROUP[1:]]))
+            assert row["tags.vip.resume_key"] == cell.key and row["tags.vip.baseline_key"] == cell.baseline
+            params = client.get_run(row["run_id"]).data.params
+            assert params == tracking.flatten(cell.container)
+            _, _, per_trial, _, _ = simulate_cell(cell.rc)
+            path = client.download_artifacts(row["run_id"], "per_trial_metrics.csv", str(tmp_path / row["run_id"]))
+            pd.testing.assert_frame_equal(pd.read_csv(path, index_col="trial"), per_trial, check_dtype=False)
+
+
+@pytest.mark.parametrize("arg, expected", [
+    ("assistants=[none,nonexistent]", "assistants entry 'nonexistent': Could not find 'assistant/nonexistent'"),
+    ("assistants=[pd,none,pd]", "assistants=['pd', 'none', 'pd'] is invalid: expected distinct options (pd listed twice)"),
+    ("assistants=[]", "assistants=[] is invalid: expected null or a non-empty list of assistant options"),
+    ("assistants=pd", "assistants='pd' is invalid: expected null or a non-empty list"),
+    ("pilots=[pd,nobody] assistants=[none]",
+     "pilots entry 'nobody', assistants entry 'none': Could not find 'pilot/nobody'"),
+])
+def test_bad_group_entry_gives_one_line_and_no_run(tmp_path, arg, expected):
+    r = vip_run(tmp_path, "-m", "pilot=pd", *arg.split())
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("vip.run: error: ") and expected in lines[0], r.stderr
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_a_cell_that_fails_while_logging_is_failed_and_the_group_goes_on(tmp_path, monkeypatch):
+    from hydra import compose, initialize_config_dir
+    import vip.run as run
+
+    monkeypatch.delenv("VIP_PARENT_RUN_ID", raising=False)
+    real = run._log_cell
+
+    def flaky(client, run_id, cfg, *args):
+        if cfg.assistant.name == "pd":
+            raise RuntimeError("disk full")
+        return real(client, run_id, cfg, *args)
+
+    monkeypatch.setattr(run, "_log_cell", flaky)
+    store = [f"tracking.uri=sqlite:///{tmp_path}/outputs/mlflow.db",
+             f"tracking.artifact_root={tmp_path}/outputs/mlartifacts", "tracking.log_trials=false",
+             "tracking.log_plots=false", "trial.duration_s=1", "trial.n_trials=1"]
+    with initialize_config_dir(config_dir=run.CONF_DIR, version_base="1.3"):
+        cells = [run.prepare_cell(compose(config_name="config", overrides=[*store, f"assistant={a}"]))
+                 for a in ("pd", "none")]  # the failing cell first: the one after it is still logged
+        with pytest.raises(RuntimeError, match="disk full"):  # outside a sweep: raised once all are recorded
+            run.run_cells(cells, grouped=True)
+    _, runs = cell_runs(tmp_path)
+    status = sorted(zip(runs["tags.mlflow.runName"], runs["status"]))
+    assert status == [("pd/none", "FINISHED"), ("pd/pd", "FAILED")]
+    assert set(runs.loc[runs["status"] == "FAILED", "tags.vip.error"]) == {"RuntimeError: disk full"}
+
+
+def test_a_group_naming_an_unregistered_model_fails_before_anything_runs(tmp_path):
+    r = vip_run(tmp_path, "-m", "pilots=[pd,human_good]", "assistants=[none,pd,ddpg]")
+    assert r.returncode == 2
+    errors = [line for line in r.stderr.splitlines() if "error" in line]  # (importing SB3 warns on stderr)
+    assert len(errors) == 1 and errors[0].startswith("vip.run: error: model 'models:/vip-rl-ddpg' is not "
+                                                     "registered"), r.stderr
+    assert errors[0].endswith("train it with: python -m vip.train model=rl/ddpg")
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/outputs/mlflow.db")
+    assert mlflow.search_runs(experiment_names=["vip"]).empty  # no sweep, no cell started

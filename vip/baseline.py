@@ -2,8 +2,9 @@
 
 Every cell run carries `vip.baseline_key` = hash(physics, trial, pilot): the cells that share it
 fly the same pilot on the same paired trials, and the one with `assistant=none` is their solo
-baseline. Whichever of a baseline and its assisted cells finishes last fills in the differences,
-and the sweep's end fills any gap, so MLflow's compare view shows Table-3 numbers directly:
+baseline. Each job fills in the differences after logging its cells (a cell group once, after
+all of its cells), so whichever of a baseline and its assisted cells finishes last completes
+them, and the sweep's end fills any gap; MLflow's compare view shows Table-3 numbers directly:
 `diff_<metric>` (assisted − solo of the cell aggregates: crashes summed over trials, the rest
 averaged) and `diff_p_<metric>` (paired two-tailed t-test over trials).
 """
@@ -13,7 +14,8 @@ import tempfile
 import time
 
 import pandas as pd
-from mlflow.entities import Metric
+from mlflow.entities import Metric, RunTag
+from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from vip import metrics
@@ -57,8 +59,17 @@ def fill_differences(experiment_id: str, baseline_key: str) -> int:
         return 0
     solo_trials = read_per_trial(client, solo_id)
     now = int(time.time() * 1000)
+    updated = 0
     for r in todo:
         diffs = difference_metrics(read_per_trial(client, r.info.run_id), solo_trials)
-        client.log_batch(r.info.run_id, metrics=[Metric(k, v, now, 0) for k, v in diffs.items()])
-        client.set_tag(r.info.run_id, "vip.diffs_solo_run", solo_id)
-    return len(todo)
+        try:  # metrics and the tag in one batch (one transaction in the sqlite store)
+            client.log_batch(r.info.run_id, metrics=[Metric(k, v, now, 0) for k, v in diffs.items()],
+                             tags=[RunTag("vip.diffs_solo_run", solo_id)])
+        except MlflowException:
+            # two jobs finishing at once (e.g. the two cell groups of a grid) may fill the same
+            # run concurrently; the one that lost the race leaves the other's (equal) values
+            if client.get_run(r.info.run_id).data.tags.get("vip.diffs_solo_run") != solo_id:
+                raise
+            continue
+        updated += 1
+    return updated

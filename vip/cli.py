@@ -4,13 +4,17 @@ Hydra reports a bad override with a multi-line message and a stack-trace hint, a
 range would only surface inside a job. `preflight` composes the config of every combination a
 sweep will run (command-line sweeps and `hydra.sweeper.params`) and validates each, turning the
 first problem into one line and exit code 2 — before a store, run or output folder is touched.
+A job that stands for several cells (vip.run's `pilots` / `assistants` lists) is composed once
+per cell, so every cell of every job is validated; a cell that does not compose is reported with
+its label.
 """
 from __future__ import annotations
 
 import itertools
+import re
 import sys
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
@@ -19,7 +23,7 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from vip.config import ConfigError
+from vip.config import ConfigError, group_cells
 
 HYDRA_FLAGS_WITH_VALUE = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
                           "--experimental-rerun", "--info", "-i", "--cfg", "-c", "--package", "-p"}
@@ -44,16 +48,20 @@ def exit_on_failed_jobs(prog: str) -> None:
         raise SystemExit(1)
 
 
+CellsOf = Callable[[object, list[str]], Sequence[tuple[str, list[str]]] | None]
+
+
 def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[], object],
             validate: Callable[[object], object], argv: list[str] | None = None,
-            after_preflight: Callable[[], None] | None = None) -> None:
+            after_preflight: Callable[[], None] | None = None, cells: CellsOf | None = group_cells) -> None:
     """Validate every job of the command line, then hand it to Hydra; exit 1 if any job FAILED.
 
-    `+experiment=x` is accepted as a synonym of `experiment=x` (the group is in the defaults list)."""
+    `+experiment=x` is accepted as a synonym of `experiment=x` (the group is in the defaults list).
+    `cells`: see `preflight`."""
     argv = sys.argv[1:] if argv is None else argv
     argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
     try:
-        preflight(conf_dir, config_name, argv, validate)
+        preflight(conf_dir, config_name, argv, validate, cells)
     except ConfigError as e:
         fail(prog, str(e))
     if after_preflight is not None:
@@ -153,8 +161,14 @@ def _compose_for_sweep(conf_dir: str, config_name: str, combo: list[str], multir
 
 
 def preflight(conf_dir: str, config_name: str, argv: list[str],
-              validate: Callable[[object], object]) -> int:
-    """Compose + validate every job of the command line; returns the number of jobs."""
+              validate: Callable[[object], object], cells: CellsOf | None = group_cells) -> int:
+    """Compose + validate every job of the command line; returns the number of cells validated.
+
+    `cells(job, overrides)` says whether a composed job stands for several cells: None (it is one
+    cell, validated as it is) or a list of (label, overrides), each composed and validated on its
+    own; a composition error names the label. The default, `vip.config.group_cells`, expands a
+    job with `pilots` or `assistants` set (a config without those keys, e.g. training's, is one
+    cell per job); with `cells=None` every job is one cell."""
     overrides, multirun, info = split_args(argv)
     if info:
         return 0
@@ -181,8 +195,21 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
                         return checked
                     job = cfg if not more else compose(config_name=config_name, overrides=combo + more,
                                                        return_hydra_config=True)
-                    validate(job)
-                    checked += 1
+                    parts = cells(job, combo + more) if cells is not None else None
+                    if parts is None:
+                        validate(job)
+                        checked += 1
+                        continue
+                    for label, cell_overrides in parts:
+                        try:
+                            cell = compose(config_name=config_name, overrides=cell_overrides,
+                                           return_hydra_config=True)
+                        except (HydraException, OmegaConfBaseException) as e:
+                            msg = _with_options(_first_line(e, base), conf_dir)
+                            msg = re.sub(r"^In '[^']*': ", "", msg)  # the label says where
+                            raise ConfigError(f"{label}: {msg}") from None
+                        validate(cell)
+                        checked += 1
             return checked
     except ConfigError:
         raise

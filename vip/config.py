@@ -2,11 +2,16 @@
 
 Every check happens before any simulation or tracking, and a failure is one line naming the
 field, the value given and what is allowed (`ConfigError`).
+
+A job whose `assistants` and/or `pilots` is a list of options is a *cell group*
+(`group_members`): each of its cells is the config composed from the job's overrides with
+`pilot=<option> assistant=<option>` (`cell_overrides`), validated like any single cell.
 """
 from __future__ import annotations
 
 import dataclasses
 import importlib
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any, Mapping
@@ -129,6 +134,68 @@ def build_policy(section: Mapping | None, role: str, extra: Mapping | None = Non
     except ValueError as e:
         msg = str(e)
         raise ConfigError(msg if msg.startswith(role) else f"{role}.{msg}") from None
+
+
+GROUP_KEYS = {"pilot": "pilots", "assistant": "assistants"}  # config group → the key listing its options
+
+
+def _option_list(cfg: DictConfig | Mapping, key: str, group: str) -> list[str] | None:
+    value = cfg.get(key) if isinstance(cfg, (DictConfig, Mapping)) else None
+    if value is None:
+        return None
+    if OmegaConf.is_config(value):
+        value = OmegaConf.to_container(value, resolve=True)
+    example = "none,pd" if group == "assistant" else "pd,human_good"
+    _check(isinstance(value, (list, tuple)) and len(value) > 0, key, value,
+           f"null or a non-empty list of {group} options, e.g. {key}=[{example}]")
+    for v in value:
+        _check(isinstance(v, str) and v.strip() != "", key, value, f"a list of {group} option names")
+    dup = sorted({v for v in value if value.count(v) > 1})
+    _check(not dup, key, value, f"distinct options ({', '.join(dup)} listed twice)")
+    return list(value)
+
+
+def group_members(cfg: DictConfig | Mapping) -> dict[str, list[str]] | None:
+    """The options a cell-group job lists, {"pilot": [...], "assistant": [...]} (only the groups
+    whose list is set), or None when the job is one cell.
+
+    `pilots` / `assistants` must each be null or a non-empty list of distinct option names of
+    the `pilot` / `assistant` group (whether each option exists is checked when its cell is
+    composed). The group's cells are every listed pilot (or the job's pilot) × every listed
+    assistant (or the job's assistant)."""
+    members = {g: names for g, key in GROUP_KEYS.items() if (names := _option_list(cfg, key, g)) is not None}
+    return members or None
+
+
+def _override_key(override: str) -> str:
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def cell_overrides(job_overrides: list[str], choices: Mapping[str, str]) -> list[str]:
+    """The overrides that compose one cell of a group: the job's own, with each group in
+    `choices` ({"pilot": "good_mars", "assistant": "sac"}) set to its option and both lists set
+    to null — so each cell's config is exactly the config of `python -m vip.run <the same
+    overrides> pilot=<option> assistant=<option>`."""
+    drop = set(GROUP_KEYS.values()) | set(choices)
+    keep = [o for o in job_overrides if _override_key(o) not in drop]
+    return [*keep, *(f"{g}={name}" for g, name in choices.items()),
+            *(f"{key}=null" for key in GROUP_KEYS.values())]
+
+
+def group_choices(members: Mapping[str, list[str]]) -> list[dict[str, str]]:
+    """Every cell of a group as its {group: option} choices, pilot-major."""
+    groups = list(members)
+    return [dict(zip(groups, combo)) for combo in itertools.product(*(members[g] for g in groups))]
+
+
+def group_cells(job: DictConfig | Mapping, job_overrides: list[str]) -> list[tuple[str, list[str]]] | None:
+    """The cells of a job for preflight (`vip.cli.preflight`): None for a single-cell job, else
+    (label, overrides) per cell; the label names the list entries the cell comes from."""
+    members = group_members(job)
+    if members is None:
+        return None
+    return [(", ".join(f"{GROUP_KEYS[g]} entry {n!r}" for g, n in choice.items()),
+             cell_overrides(job_overrides, choice)) for choice in group_choices(members)]
 
 
 def to_container(cfg: DictConfig | Mapping) -> dict:

@@ -75,3 +75,24 @@ def load_torch(uri_or_name: str, train_command: str | None = None):
     """Load a registered torch module in eval mode (cached per process and version)."""
     mv = resolve(uri_or_name, train_command)
     return _load_torch_version(mv.name, str(mv.version), mlflow.get_registry_uri())
+
+
+def resolved_version(uri_or_name: str) -> str:
+    """What a model reference stands for right now: `name/version`, plus the network and the
+    sampling spread a twin role version points at. Part of a cell's resume key, so that a moved
+    alias or a newer version (re-selected twins, retrained assistants) reruns the cell instead of
+    reusing numbers of another model."""
+    mv = resolve(uri_or_name)
+    out = f"{mv.name}/{mv.version}"
+    tags = getattr(mv, "tags", {}) or {}
+    if tags.get("network"):
+        out += f" -> {tags['network']}"
+    if tags.get("spread"):
+        out += f" spread {tags['spread']}"
+    return out
+
+
+def resolved_models(sections: dict) -> dict[str, str]:
+    """{role: resolved_version} for every config section naming a registered `model`."""
+    return {role: resolved_version(s["model"]) for role, s in sections.items()
+            if isinstance(s, dict) and isinstance(s.get("model"), str) and s["model"].startswith("models:/")}

@@ -4,27 +4,48 @@ One cell = pilot × assistant × crash predictor × trial parameters → B trial
 lockstep → per-trial and per-cell metrics → one MLflow run (nested under the sweep's parent run
 in multirun mode). Every config is composed and validated before anything runs, so a typo or an
 out-of-range value costs one line and a non-zero exit, never a half-finished sweep.
+
+A job with `assistants=[a,b,...]` and/or `pilots=[p,q,...]` is a *cell group*: every listed pilot
+(or the job's pilot) × every listed assistant (or the job's assistant), each cell composed as
+`pilot=<entry> assistant=<entry>` with the job's other overrides, all simulated in one engine call
+(`vip.sim.engine.simulate_cells`: each pilot and each assistant network runs once per update for
+all the cells it is in, the crash predictor once for all) and logged as separate runs, the same
+runs the cells give as one job each:
+    python -m vip.run -m pilot=pd,human_good 'assistants=[none,pd]'     # 2 jobs, 4 cell runs
+    python -m vip.run 'pilots=[pd,human_good]' 'assistants=[none,pd]'   # 1 job, the same 4 runs
 """
 from __future__ import annotations
 
+import json
 import os
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from vip.cli import fail, run_app
-from vip.config import RunConfig, build_policy, to_container, validate
+from vip.config import (RunConfig, build_policy, cell_overrides, group_choices, group_members, to_container,
+                        validate)
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 
 def semantic_config(c: dict) -> dict:
-    """The parts of a resolved config that determine a cell's numbers (the resume key's input)."""
-    return {k: c[k] for k in ("physics", "trial", "pilot", "assistant", "crash_predictor")}
+    """The parts of a resolved config that determine a cell's numbers (the resume key's input):
+    the config sections plus, for each section naming a registered model, the version (and the
+    twin's network and sampling spread) it resolves to now — re-selected twins or retrained
+    assistants change the key, so their cells rerun instead of reusing another model's numbers.
+    Needs the cell's tracking store to be current (`tracking.prepare_store`)."""
+    from vip.registry import resolved_models
+
+    s = {k: c[k] for k in ("physics", "trial", "pilot", "assistant", "crash_predictor")}
+    for role, version in resolved_models({k: s[k] for k in ("pilot", "assistant", "crash_predictor")}).items():
+        s[role] = {**s[role], "resolved_model": version}
+    return s
 
 
 def baseline_key(semantic: dict) -> str:
@@ -36,34 +57,67 @@ def baseline_key(semantic: dict) -> str:
 
 def build_cell(rc: RunConfig):
     """Instantiate the cell's policies (pilot, assistant or None, crash gate or None)."""
+    pilot = build_policy(rc.pilot, "pilot")
+    return pilot, build_policy(rc.assistant, "assistant"), build_gate(rc)
+
+
+def build_gate(rc: RunConfig):
+    """The cell's crash gate (predictor + thresholds), or None without a predictor."""
     from vip.sim.engine import CrashGate
 
-    pilot = build_policy(rc.pilot, "pilot")
-    assistant = build_policy(rc.assistant, "assistant")
     spec = rc.crash_predictor
-    gate = None
-    if spec.target is not None:
-        predictor = build_policy({"_target_": spec.target, **spec.kwargs}, "crash_predictor")
-        gate = CrashGate(predictor=predictor, gate=spec.gate, evaluate=spec.evaluate)
-    return pilot, assistant, gate
+    if spec.target is None:
+        return None
+    predictor = build_policy({"_target_": spec.target, **spec.kwargs}, "crash_predictor")
+    return CrashGate(predictor=predictor, gate=spec.gate, evaluate=spec.evaluate)
 
 
 def simulate_cell(rc: RunConfig):
     """Simulate one cell; returns (TrialLog, per-trial metrics frame, aggregate dict, timings)."""
-    from vip import metrics
-    from vip.sim.engine import simulate
+    (log,), timings = simulate_group([rc])
+    frame, per_trial, agg, t_metrics = cell_metrics(log)
+    return log, frame, per_trial, agg, {**timings, "time_metrics_s": t_metrics}
 
+
+def simulate_group(rcs: list[RunConfig]):
+    """Simulate cells that share physics, trial parameters and crash predictor in one engine call.
+
+    Each distinct pilot config and each distinct assistant config is built once, and that one
+    instance serves every cell that uses it (so the engine evaluates it once per update for all
+    their rows); the crash gate is built once. Returns (one TrialLog per cell, {"time_build_s",
+    "time_simulate_s"} of the whole call)."""
+    from vip.sim.engine import simulate_cells
+
+    first = rcs[0]
+    for rc in rcs[1:]:
+        if (rc.physics, rc.trial, rc.crash_predictor) != (first.physics, first.trial, first.crash_predictor):
+            raise ValueError("cells simulated together must share physics, trial and crash_predictor")
     t0 = time.perf_counter()
-    pilot, assistant, gate = build_cell(rc)
+    built: dict[tuple[str, str], object] = {}
+
+    def policy(section: dict, role: str):
+        key = (role, json.dumps(section, sort_keys=True, default=str))
+        if key not in built:
+            built[key] = build_policy(section, role)
+        return built[key]
+
+    pilots = [policy(rc.pilot, "pilot") for rc in rcs]
+    assistants = [policy(rc.assistant, "assistant") for rc in rcs]
+    gate = build_gate(first)
     _single_thread_torch()
     t1 = time.perf_counter()
-    log = simulate(rc.physics, rc.trial, pilot, assistant, gate)
-    t2 = time.perf_counter()
+    logs = simulate_cells(first.physics, first.trial, pilots, assistants, gate)
+    return logs, {"time_build_s": t1 - t0, "time_simulate_s": time.perf_counter() - t1}
+
+
+def cell_metrics(log):
+    """(long frame, per-trial metrics, aggregates, seconds it took) of one cell's log."""
+    from vip import metrics
+
+    t = time.perf_counter()
     frame = log.to_frame()
     per_trial = metrics.per_trial(frame)
-    agg = metrics.aggregate(per_trial)
-    timings = {"time_build_s": t1 - t0, "time_simulate_s": t2 - t1, "time_metrics_s": time.perf_counter() - t2}
-    return log, frame, per_trial, agg, timings
+    return frame, per_trial, metrics.aggregate(per_trial), time.perf_counter() - t
 
 
 def _single_thread_torch() -> None:
@@ -74,63 +128,191 @@ def _single_thread_torch() -> None:
         torch.set_num_threads(1)
 
 
+@dataclass
+class Cell:
+    """One cell of a job: its composed config, validated parts, resume key and run."""
+
+    cfg: DictConfig
+    rc: RunConfig
+    container: dict
+    key: str
+    baseline: str
+    name: str
+    run_id: str | None = None
+
+
+def prepare_cell(cfg: DictConfig) -> Cell:
+    """Validate a cell's composed config and derive its resume key, baseline key and run name."""
+    from vip import tracking
+
+    rc = validate(cfg)
+    container = to_container(cfg)  # resolved once, without the hydra node
+    tracking.prepare_store(rc.tracking)  # the registry the cell's models resolve in
+    semantic = semantic_config(container)
+    return Cell(cfg, rc, container, key=tracking.resume_key(semantic), baseline=baseline_key(semantic),
+                name=f"{rc.pilot['name']}/{rc.assistant['name']}")
+
+
+def compose_group(members: dict[str, list[str]]) -> list[DictConfig]:
+    """Inside a Hydra job: the config of each cell of a group, composed from the job's own
+    overrides with `pilot=<option> assistant=<option>` (`vip.config.cell_overrides`)."""
+    from hydra import compose
+    from hydra.core.hydra_config import HydraConfig
+
+    hc = HydraConfig.get()
+    overrides = list(hc.overrides.task)
+    return [compose(config_name=hc.job.config_name, overrides=cell_overrides(overrides, choice))
+            for choice in group_choices(members)]
+
+
 def run_cell(cfg: DictConfig):
-    """Hydra task: one cell → one MLflow run. A failing cell is recorded FAILED; the sweep goes on."""
-    import mlflow
+    """Hydra task: one cell → one MLflow run; with `pilots` and/or `assistants` set, a cell group
+    → one run per cell.
+
+    A group (each listed pilot, or the job's pilot, × each listed assistant, or the job's
+    assistant) composes and validates each cell's config, skips the cells already FINISHED with
+    the same resume key (unless force=true), simulates the others in one `simulate_group` call
+    and logs each as its own run, exactly as a single cell is logged. A failing cell is recorded
+    FAILED and the sweep (and the rest of the group) goes on; outside a sweep the first error is
+    raised after every cell is recorded."""
+    members = group_members(cfg)
+    if members is None:
+        result = run_cells([prepare_cell(cfg)], grouped=False)
+        return next(iter(result.values()))
+    t = time.perf_counter()
+    cells = [prepare_cell(c) for c in compose_group(members)]
+    return run_cells(cells, grouped=True, prepare_s=time.perf_counter() - t)
+
+
+def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
+    """Skip finished cells, simulate the rest together and log one run per cell.
+
+    Timing metrics of a cell run (seconds): `time_build_s` and `time_simulate_s` are the cell's
+    share (1/n) of building the policies and of the one engine call for the n cells simulated
+    together, `time_metrics_s` the cell's own metrics; `group_time_build_s`,
+    `group_time_simulate_s` and `group_cells` = n are the whole call's (n = 1 for a single cell),
+    and a group's cells also log `group_time_prepare_s` (composing and validating its configs).
+    Returns {run name: aggregates | {"skipped": run id} | {"failed": error}}."""
     from mlflow.tracking import MlflowClient
 
     from vip import tracking
 
-    rc = validate(cfg)
-    exp_id = tracking.prepare_store(rc.tracking)
-    container = to_container(cfg)  # resolved once, without the hydra node
-    semantic = semantic_config(container)
-    key = tracking.resume_key(semantic)
+    exp_id = tracking.prepare_store(cells[0].rc.tracking)  # the cells of a group share `tracking`
     parent = os.environ.get(tracking.PARENT_ENV)
-    run_name = f"{rc.pilot['name']}/{rc.assistant['name']}"
-    if not rc.force:
-        done = tracking.finished_run_with_key(exp_id, key)
+    results: dict = {}
+    todo = []
+    for cell in cells:
+        done = None if cell.rc.force else tracking.finished_run_with_key(exp_id, cell.key)
         if done is not None:
-            print(f"[vip] {run_name} seed={rc.trial.seed}: already FINISHED as run {done.info.run_id} "
-                  f"(same resume key {key}); skipped (force=true reruns it)")
-            return {"skipped": done.info.run_id}
+            print(f"[vip] {cell.name} seed={cell.rc.trial.seed}: already FINISHED as run {done.info.run_id} "
+                  f"(same resume key {cell.key}); skipped (force=true reruns it)")
+            results[cell.name] = {"skipped": done.info.run_id}
+        else:
+            todo.append(cell)
+    if not todo:
+        return results
+    client = MlflowClient()
+    group_id = None
+    errors: list[Exception] = []
+    started = []
+    for cell in todo:
+        try:
+            _start_run(client, exp_id, cell, parent, group_id if grouped else None)
+            if grouped and group_id is None:
+                group_id = cell.run_id
+                client.set_tag(cell.run_id, "vip.cell_group", group_id)
+        except Exception as e:  # e.g. its params could not be logged: that cell failed
+            if cell.run_id is None:
+                raise
+            results[cell.name] = _fail(client, cell, e)
+            errors.append(e)
+            continue
+        started.append(cell)
+    todo = started
+    try:
+        logs, group = simulate_group([c.rc for c in todo]) if todo else ([], {})
+    except Exception as e:  # nothing simulated: every cell of the call failed
+        for cell in todo:
+            results[cell.name] = _fail(client, cell, e)
+        errors.append(e)
+        logs = []
+    n = len(todo)
+    shared = {"time_build_s": 0.0, "time_simulate_s": 0.0}
+    if logs:
+        shared = {k: v / n for k, v in group.items()}
+        shared.update({f"group_{k}": v for k, v in group.items()}, group_cells=n)
+        if grouped:
+            shared["group_time_prepare_s"] = prepare_s
+    for cell, log in zip(todo, logs):
+        try:
+            frame, per_trial, agg, t_metrics = cell_metrics(log)
+            timings = {**shared, "time_metrics_s": t_metrics}
+            _log_cell(client, cell.run_id, cell.cfg, cell.container, log, frame, per_trial, agg, timings,
+                      cell.rc.tracking)
+            client.set_terminated(cell.run_id, "FINISHED")
+            results[cell.name] = agg
+            print(f"[vip] {cell.name} seed={cell.rc.trial.seed}: crashes={agg['crashes']:.0f} "
+                  f"mean|θ|={agg['mean_abs_theta_deg']:.1f}° ({timings['time_simulate_s']:.2f} s"
+                  f"{f' of {n} cells simulated together' if n > 1 else ''})")
+        except Exception as e:  # record, then go on with the other cells
+            results[cell.name] = _fail(client, cell, e)
+            errors.append(e)
+    if logs:
+        from vip.baseline import fill_differences
+
+        for key in dict.fromkeys(c.baseline for c in todo):
+            try:
+                fill_differences(exp_id, key)
+            except Exception as e:  # derived numbers: the sweep's end (or a rerun) fills the gap
+                print(f"[vip] differences for baseline {key} not filled now: {type(e).__name__}: {e}",
+                      file=sys.stderr)
+    if errors and parent is None:
+        raise errors[0]
+    return results
+
+
+def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: str | None) -> None:
+    """Create the cell's run (RUNNING; sets `cell.run_id`) with its tags and params, as
+    `mlflow.start_run` + `mlflow.log_params` would."""
+    from mlflow.entities import Param
+    from mlflow.tracking.context import registry as context_registry
+    from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
+
+    from vip import tracking
+
+    rc = cell.rc
     tags = {
         "vip.kind": "cell",
-        "vip.resume_key": key,
-        "vip.baseline_key": baseline_key(semantic),
+        "vip.resume_key": cell.key,
+        "vip.baseline_key": cell.baseline,
         "vip.pilot": rc.pilot["name"],
         "vip.assistant": rc.assistant["name"],
-        "vip.crash_predictor": str(cfg.crash_predictor.name),
+        "vip.crash_predictor": str(cell.cfg.crash_predictor.name),
         "vip.seed": str(rc.trial.seed),
         "vip.git_commit": tracking.git_commit(),
         "vip.sweep_id": os.environ.get(tracking.SWEEP_ENV, ""),
+        MLFLOW_RUN_NAME: cell.name,
     }
-    mlflow.end_run()  # a reused worker process must not carry an active run over
-    run = mlflow.start_run(experiment_id=exp_id, run_name=run_name, tags=tags,
-                           parent_run_id=parent, nested=parent is not None)
-    client = MlflowClient()
-    try:
-        mlflow.log_params(tracking.flatten(container))
-        log, frame, per_trial, agg, timings = simulate_cell(rc)
-        _log_cell(client, run.info.run_id, cfg, container, log, frame, per_trial, agg, timings, rc.tracking)
-        mlflow.end_run("FINISHED")
-        from vip.baseline import fill_differences
+    if group_id is not None:
+        tags["vip.cell_group"] = group_id
+    if parent is not None:
+        tags[MLFLOW_PARENT_RUN_ID] = parent
+    run = client.create_run(exp_id, run_name=cell.name, tags=context_registry.resolve_tags(tags))
+    cell.run_id = run.info.run_id
+    params = [Param(k, v) for k, v in tracking.flatten(cell.container).items()]
+    for i in range(0, len(params), 100):
+        client.log_batch(cell.run_id, params=params[i:i + 100])
 
-        fill_differences(exp_id, tags["vip.baseline_key"])
-        print(f"[vip] {run_name} seed={rc.trial.seed}: crashes={agg['crashes']:.0f} "
-              f"mean|θ|={agg['mean_abs_theta_deg']:.1f}° ({timings['time_simulate_s']:.2f} s)")
-        return agg
-    except Exception as e:  # record, then let the sweep continue
-        mlflow.set_tag("vip.error", f"{type(e).__name__}: {e}"[:5000])
-        mlflow.end_run("FAILED")
-        print(f"[vip] {run_name}: FAILED: {type(e).__name__}: {e}", file=sys.stderr)
-        if parent is None:
-            raise
-        return {"failed": str(e)}
+
+def _fail(client, cell: Cell, e: Exception) -> dict:
+    """Record a cell FAILED with its error in the `vip.error` tag."""
+    client.set_tag(cell.run_id, "vip.error", f"{type(e).__name__}: {e}"[:5000])
+    client.set_terminated(cell.run_id, "FAILED")
+    print(f"[vip] {cell.name}: FAILED: {type(e).__name__}: {e}", file=sys.stderr)
+    return {"failed": str(e)}
 
 
 def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timings, tracking_cfg) -> None:
-    import mlflow
     from mlflow.entities import Metric
 
     now = int(time.time() * 1000)
@@ -151,11 +333,14 @@ def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timing
 
             phase_plot(frame, tmp / "phase_plot.png",
                        title=f"{cfg.pilot.name} / {cfg.assistant.name} (seed {cfg.trial.seed})")
-        mlflow.log_artifacts(str(tmp))
+        client.log_artifacts(run_id, str(tmp))
 
 
 class ModelCheck:
-    """Collects the registered models a sweep names (while validating) and checks them at once."""
+    """Collects the registered models a sweep names (while validating) and checks them at once.
+
+    Preflight calls it once per cell — every cell of a cell group included — so every model any
+    listed pilot or assistant references is checked before anything runs."""
 
     def __init__(self):
         self.refs: dict[str, str | None] = {}

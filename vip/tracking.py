@@ -3,7 +3,8 @@
 MLflow 3.18 races when two processes create a fresh sqlite store at once, so the store and the
 experiment are created in the main process (`SweepTracking.on_multirun_start`, a Hydra callback)
 before any job starts; the callback also opens the sweep's parent run and hands its id to the
-jobs through the environment (`VIP_PARENT_RUN_ID`); each job logs a nested child run.
+jobs through the environment (`VIP_PARENT_RUN_ID`); each cell logs a nested child run (a
+cell-group job, `assistants=[...]`, one per cell, tagged `vip.cell_group`).
 """
 from __future__ import annotations
 

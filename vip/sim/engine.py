@@ -1,13 +1,23 @@
-"""Lockstep co-performance loop over a batch of B trials of one cell.
+"""Lockstep co-performance loop over a batch of B trials of one cell, or of several cells at once.
 
 Simulated time only: one iteration is one physics step of dt_s (5 ms); a 30-s trial is 6000
 steps; the loop never reads a clock. Every policy is called once per update for the whole batch,
 at its own `sample_rate_hz`, and its output is held in between. See `vip.sim.trigger` for the
 suggestion rule and `vip.sim.log.TrialLog` for what is recorded per step.
+
+`simulate` runs one cell; `simulate_cells` runs C cells (a pilot and an assistant or None per
+cell) in the same loop, calling each distinct policy object once per update for the rows of all
+the cells it appears in, and the crash predictor once for all rows. A call of a small network
+costs far more per row on 3 rows than on dozens, so batching the cells of a grid — every cell of
+a pilot through one pilot call, every cell of an assistant through one assistant call — is what
+makes a grid fast. Each cell's log is the one `simulate` gives for that cell alone: exactly for
+numpy policies; a torch network may differ in the last float32 bit between batch sizes (~1e-7),
+which the dynamics then carry on.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Sequence
 
 import numpy as np
 
@@ -72,19 +82,54 @@ def simulate(
     crash_gate: CrashGate | None = None,
 ) -> TrialLog:
     """Run `trial.n_trials` trials of one cell in lockstep and return their per-step log."""
+    return simulate_cells(physics_params, trial, pilot, [assistant], crash_gate)[0]
+
+
+def simulate_cells(
+    physics_params: physics.PhysicsParams,
+    trial: TrialParams,
+    pilot: Policy | Sequence[Policy],
+    assistants: Sequence[Policy | None],
+    crash_gate: CrashGate | None = None,
+) -> list[TrialLog]:
+    """Run C cells together — cell c is pilot (or pilot[c]) × assistants[c] — one TrialLog per cell.
+
+    The C·B rows (B = `trial.n_trials`) are laid out cell-major: cell c owns rows c·B … c·B+B−1,
+    and row c·B+i is trial `first_trial`+i with its own fresh generators from `trial_generators`,
+    so every cell's numbers are those `simulate` gives for that cell alone. Each distinct policy
+    object is reset once with all C·B rows' generators of its role and called once per update
+    for the rows of the cells it appears in (`rows` = their global indices, the window = those
+    rows), so a stateful policy indexes its state by the global row: one pilot object flying
+    every cell is evaluated once per update for all of them, and so is one assistant object
+    that appears in several cells (e.g. the same assistant for several pilots). The crash
+    predictor gets all rows (gated: those where it can change the decision). A cell whose
+    assistant is None never follows suggestions (its assistant output is logged as NaN).
+
+    A pilot that maps rows to people (`vip.data.synthetic.population_pilot`) sees the cell-major
+    rows, so it belongs in single-cell calls."""
+    assistants = list(assistants)
+    C = len(assistants)
+    if C == 0:
+        raise ValueError("simulate_cells needs at least one cell (assistant or None)")
+    pilots = [pilot] * C if hasattr(pilot, "act") else list(pilot)
+    if len(pilots) != C:
+        raise ValueError(f"{len(pilots)} pilots for {C} cells: give one pilot, or one per cell")
+    if {id(a) for a in assistants if a is not None} & {id(q) for q in pilots}:
+        raise ValueError("one policy object cannot be both a pilot and an assistant")
     p = physics_params
     B = trial.n_trials
+    R = C * B
     N = int(round(trial.duration_s / p.dt_s))
-    rows = np.arange(B)
-    gens = [trial_generators(trial.seed, trial.first_trial + i) for i in range(B)]
+    all_rows = np.arange(R)
+    gens = [trial_generators(trial.seed, trial.first_trial + r % B) for r in range(R)]
 
     # Engine draws, in a fixed order per trial (independent of the cell's policies).
     n_pool = N // 10 + 10
-    theta0 = np.empty(B)
-    reset_pool = np.empty((B, n_pool))
-    accept_u = np.empty((B, N))
-    noise = np.empty((B, N))
-    tau = np.empty((B, N))
+    theta0 = np.empty(R)
+    reset_pool = np.empty((R, n_pool))
+    accept_u = np.empty((R, N))
+    noise = np.empty((R, N))
+    tau = np.empty((R, N))
     for i, g in enumerate(gens):
         e = g["engine"]
         theta0[i] = physics.draw_reset_theta(p, e)
@@ -94,66 +139,75 @@ def simulate(
         tau[i] = trial.reaction_delay_s + e.uniform(
             -trial.reaction_delay_jitter_s, trial.reaction_delay_jitter_s, size=N
         )
-    n_resets = np.zeros(B, dtype=np.int64)
+    n_resets = np.zeros(R, dtype=np.int64)
 
-    policies = {"pilot": pilot}
-    if assistant is not None:
-        policies["assistant"] = assistant
+    pilot_users = _Served.of("pilot", pilots, B, p.dt_s)
+    helpers = _Served.of("assistant", assistants, B, p.dt_s)
+    served = pilot_users + helpers
     if crash_gate is not None:
-        policies["crash_predictor"] = crash_gate.predictor
-    for role, pol in policies.items():
-        pol.reset(B, [g[role] for g in gens])
-    sched = {role: _Schedule(pol, p.dt_s) for role, pol in policies.items()}
-    pad = max(s.span for s in sched.values())
+        gate_user = _Served("crash_predictor", crash_gate.predictor, all_rows, R, p.dt_s)
+        served.append(gate_user)
+    for u in served:
+        u.policy.reset(R, [g[u.role] for g in gens])
+    pad = max(u.schedule.span for u in served)
 
-    buf = np.zeros((B, pad + N + 1, 4))
+    buf = np.zeros((R, pad + N + 1, 4))
     buf[:, : pad + 1, THETA] = theta0[:, None]
-    log = TrialLog.empty(B, N, dt_s=p.dt_s, first_trial=trial.first_trial)
+    log = TrialLog.empty(R, N, dt_s=p.dt_s, first_trial=trial.first_trial)
     log.reset[:, 0] = True
 
     theta = theta0.copy()
-    omega = np.zeros(B)
-    pilot_out = np.zeros(B)
-    assist_out = np.zeros(B)
-    prob = np.full(B, np.nan)
-    alarm = np.zeros(B, dtype=bool)
-    assist_hist = np.zeros((B, N))
-    follower = SuggestionFollower(B, trial.acceptance_prob, p.dt_s)
-    pilot_only = np.full(B, ACTOR_PILOT, dtype=np.int8)
+    omega = np.zeros(R)
+    pilot_out = np.zeros(R)
+    solo = np.repeat(np.array([a is None for a in assistants]), B)  # rows that never follow
+    assist_out = np.where(solo, np.nan, 0.0)
+    prob = np.full(R, np.nan)
+    alarm = np.zeros(R, dtype=bool)
+    assist_hist = np.zeros((R, N)) if helpers else None
+    follower = SuggestionFollower(R, trial.acceptance_prob, p.dt_s)
+    pilot_only = np.full(R, ACTOR_PILOT, dtype=np.int8)
+    mixed = bool(helpers) and bool(solo.any())
     gate = crash_gate.gate if crash_gate is not None else GateParams()
     gated = crash_gate is not None and crash_gate.evaluate == "gated"
     safe_rad, danger_rad = np.radians(gate.safe_deg), np.radians(gate.danger_deg)
 
-    def window(role: str, n: int, sel=None):
-        idx = pad + n - sched[role].offsets
-        return buf[:, idx, :] if sel is None else buf[sel[:, None], idx[None, :], :]
+    def window(s: _Schedule, n: int, sel) -> np.ndarray:
+        idx = pad + n - s.offsets
+        if isinstance(sel, slice):
+            return buf[sel, idx, :]
+        return buf[sel[:, None], idx[None, :], :]
 
     for n in range(N):
-        if n % sched["pilot"].every == 0:
-            pilot_out = physics.clip_unit(pilot.act(window("pilot", n), rows))
-        if assistant is not None and n % sched["assistant"].every == 0:
-            assist_out = physics.clip_unit(assistant.act(window("assistant", n), rows))
-        if crash_gate is not None and n % sched["crash_predictor"].every == 0:
+        for u in pilot_users:
+            if n % u.schedule.every == 0:
+                pilot_out[u.sel] = physics.clip_unit(u.policy.act(window(u.schedule, n, u.sel), u.rows))
+        for u in helpers:
+            if n % u.schedule.every == 0:
+                assist_out[u.sel] = physics.clip_unit(u.policy.act(window(u.schedule, n, u.sel), u.rows))
+        if crash_gate is not None and n % gate_user.schedule.every == 0:
             if gated:
-                a = np.abs(theta)
-                sel = np.flatnonzero((a > safe_rad) & (a <= danger_rad))
-                prob = np.full(B, np.nan)
+                ab = np.abs(theta)
+                sel = np.flatnonzero((ab > safe_rad) & (ab <= danger_rad))
+                prob = np.full(R, np.nan)
                 if sel.size:
-                    prob[sel] = crash_gate.predictor.act(window("crash_predictor", n, sel), sel)
+                    prob[sel] = crash_gate.predictor.act(window(gate_user.schedule, n, sel), sel)
             else:
-                prob = np.asarray(crash_gate.predictor.act(window("crash_predictor", n), rows), float)
+                everyone = window(gate_user.schedule, n, slice(None))
+                prob = np.asarray(crash_gate.predictor.act(everyone, all_rows), float)
             alarm = prob > gate.threshold  # NaN (not evaluated) compares False
         trig = triggered(theta, alarm if crash_gate is not None else None, gate)
 
-        if assistant is not None:
+        if helpers:
             assist_hist[:, n] = assist_out
             d, actor = follower.execute(n, trig, pilot_out, assist_hist, accept_u[:, n], noise[:, n], tau[:, n])
             d = physics.clip_unit(d)
+            if mixed and actor is not pilot_only:  # solo cells: the pilot's own action, always
+                d = np.where(solo, pilot_out, d)
+                actor = np.where(solo, ACTOR_PILOT, actor).astype(np.int8)
         else:
             d, actor = pilot_out, pilot_only
         destab = physics.is_destabilizing(theta, omega, d)
-        log.record(n, theta, omega, d, actor, pilot_out, assist_out if assistant is not None else np.nan,
-                   destab, prob, trig)
+        log.record(n, theta, omega, d, actor, pilot_out, assist_out, destab, prob, trig)
 
         theta, omega, crashed = physics.step(p, theta, omega, d)
         buf[:, pad + n + 1, THETA] = theta
@@ -172,6 +226,38 @@ def simulate(
                 log.reset[c, n + 1] = True
             follower.end_episode(c)
             alarm[c] = False
-            for pol in policies.values():
-                pol.on_crash(c)
-    return log
+            for u in served:
+                mine = c[u.mask[c]]
+                if mine.size:
+                    u.policy.on_crash(mine)
+    return [_cell_log(log, slice(c * B, (c + 1) * B)) for c in range(C)]
+
+
+class _Served:
+    """One distinct policy object of a call and the rows it serves (global indices, ascending)."""
+
+    def __init__(self, role: str, policy: Policy, rows: np.ndarray, n_rows: int, dt_s: float):
+        self.role, self.policy, self.rows = role, policy, rows
+        self.schedule = _Schedule(policy, dt_s)
+        contiguous = rows.size and rows[-1] - rows[0] + 1 == rows.size
+        self.sel = slice(int(rows[0]), int(rows[-1]) + 1) if contiguous else rows  # fast path: a slice
+        self.mask = np.zeros(n_rows, dtype=bool)
+        self.mask[rows] = True
+
+    @classmethod
+    def of(cls, role: str, per_cell: list, B: int, dt_s: float) -> list["_Served"]:
+        """Group the cells by policy object (None = no policy): one entry per distinct object."""
+        cells: dict[int, list[int]] = {}
+        for c, pol in enumerate(per_cell):
+            if pol is not None:
+                cells.setdefault(id(pol), []).append(c)
+        n_rows = len(per_cell) * B
+        return [cls(role, per_cell[cs[0]], (np.asarray(cs)[:, None] * B + np.arange(B)).ravel(), n_rows, dt_s)
+                for cs in cells.values()]
+
+
+def _cell_log(log: TrialLog, sl: slice) -> TrialLog:
+    """The rows `sl` of a multi-cell log as that cell's own TrialLog."""
+    arrays = {f.name: getattr(log, f.name)[sl] for f in fields(TrialLog)
+              if isinstance(getattr(log, f.name), np.ndarray)}
+    return TrialLog(dt_s=log.dt_s, first_trial=log.first_trial, **arrays)
