@@ -437,8 +437,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="solo trials re-flown by the best candidates of each group, and by the twins for the "
                          "fidelity report (default 10)")
     ap.add_argument("--confirm-top", type=int, default=3, help="candidates per group re-flown")
-    ap.add_argument("--spreads", default="1,0.75,0.5",
-                    help="sampling spreads tried for each re-flown candidate and VIP twin (default 1,0.75,0.5)")
+    ap.add_argument("--spreads", default="1,0.875,0.75,0.625,0.5",
+                    help="sampling spreads tried for each re-flown candidate and VIP twin "
+                         "(default 1,0.875,0.75,0.625,0.5)")
     ap.add_argument("--duration-s", type=float, default=30.0)
     ap.add_argument("--seed", type=int, default=0, help="trial seed of the solo flights and training seed")
     ap.add_argument("--population-seed", type=int, default=0, help="seed of the generated synthetic population")

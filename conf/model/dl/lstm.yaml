@@ -29,7 +29,7 @@ progress: true                 # tqdm bar per epoch
 # Sample budgets per profile. The study trained for up to 1000 epochs over every window (batch 10000,
 # patience 50) on a GPU; on 2 CPU cores each epoch draws `samples_per_epoch` training windows instead.
 #   quick: minutes for the whole zoo (CI, trying things out): each person's first 4 trials, rough models
-#   paper: the 40 MARS models + 3 VIP twins in about an hour on 2 cores
+#   paper: 200 000 windows per net at most, so the 40 MARS models + 3 VIP twins fit in ≤ 60 min on 2 cores
 budget:
   quick: {max_trials_per_person: 4, samples_per_epoch: 2000, max_epochs: 3, patience: 1, batch_size: 250, eval_samples: 500, test_samples: 2000}
-  paper: {max_trials_per_person: null, samples_per_epoch: 30000, max_epochs: 12, patience: 3, batch_size: 250, eval_samples: 4000, test_samples: 20000}
+  paper: {max_trials_per_person: null, samples_per_epoch: 20000, max_epochs: 10, patience: 3, batch_size: 250, eval_samples: 4000, test_samples: 20000}
