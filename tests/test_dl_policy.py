@@ -299,3 +299,25 @@ def test_a_moved_twin_alias_or_a_new_spread_changes_the_cells_resume_key(store):
     k2 = key()
     select_pilots.point_role("vip-twin-good-mars", "good_mars", b, spread=0.5)
     assert len({k1, k2, key()}) == 3
+
+
+def test_selection_report_lists_every_vip_twin_spread_flight_and_marks_the_chosen_one(tmp_path):
+    import pandas as pd
+
+    from vip import select_pilots as sp
+
+    feats = {k: 1.0 for k in sp.FEATURES}
+    table = pd.DataFrame([{"name": f"vip-dl-mlp-{g}-w0.2-mars", "label": f"MLP-{g[0].upper()}-0.2", "cluster": g,
+                           "subset": g, "version": "1", "test_mae": 0.1, **feats} for g in sp.GROUPS])
+    choice = {g: {"index": i, "reference": "synthetic people", "fallback": False} for i, g in enumerate(sp.GROUPS)}
+    flights = {1.0: {**feats, "crashes": 9.0, "error": 0.4}, 0.75: {**feats, "crashes": 6.0, "error": 0.1}}
+    trained = {"good_vip": {"registered_name": "vip-dl-mlp-good-w0.2-vip", "version": "1", "test_mae": 0.05,
+                            "time_fit_s": 2.0, "spread": 0.75, "spread_flights": flights}}
+    ctx = {"physics": "pyvip", "n_trials": 3, "duration_s": 30.0, "seed": 0, "time_fly_s": 1.0, "table": table,
+           "choice": choice, "trained": trained, "confirm_trials": 10}
+    path = tmp_path / "pilot_selection.md"
+    sp.write_report(path, ctx)
+    rows = [line for line in path.read_text().splitlines() if line.startswith("| good_vip")]
+    assert rows[0] == "| good_vip | `vip-dl-mlp-good-w0.2-vip` v1 | 0.0500 | 2 |"  # the trained-models table
+    assert rows[1:] == ["| good_vip | 1 | 40 % | 9 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.000 |",
+                    "| good_vip **chosen** | 0.75 | 10 % | 6 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.000 |"]

@@ -397,6 +397,16 @@ def write_report(path: Path, ctx: dict) -> None:
             L.append(f"| {role} | `{out['registered_name']}` v{out['version']} | {out['test_mae']:.4f} | "
                      f"{out['time_fit_s']:.0f} |")
         L.append("")
+        flown = [(role, out) for role, out in ctx["trained"].items() if out.get("spread_flights")]
+        if flown:
+            L += [f"VIP twins flown on {ctx.get('confirm_trials', '?')} trials at each sampling spread "
+                  "against their 3 people:", "",
+                  f"| twin | spread | fidelity error | {head} |", "|" + "---|" * (len(FEATURES) + 3)]
+            for role, out in flown:
+                for sp, c in out["spread_flights"].items():
+                    mark = " **chosen**" if sp == out["spread"] else ""
+                    L.append(f"| {role}{mark} | {sp:g} | {100 * c['error']:.0f} % | {_fmt_row(c)} |")
+            L.append("")
     if ctx.get("fidelity"):
         L += ["## Twin fidelity: twin vs. the synthetic people of its group", "",
               f"Relative difference (twin − people) / people for {', '.join(FIDELITY)}; pass = all within "
@@ -550,6 +560,7 @@ def main(argv: list[str] | None = None) -> int:
                                                        *confirm_args), ref, spreads)
             point_role(f"vip-twin-{g}-vip", f"{g}_vip", mv, sp)
             out["spread"] = sp
+            out["spread_flights"] = {x: {**f, "error": fidelity_error(f, ref)} for x, f in flights.items()}
             print(f"[vip] {g}_vip → {mv.name} v{mv.version}, spread {sp:g} ("
                   + ", ".join(f"{x:g}: {100 * fidelity_error(f, ref):.0f} %" for x, f in flights.items()) + ")")
             ctx["trained"][f"{g}_vip"] = out
