@@ -41,8 +41,7 @@ smoke: setup ## the analytic baselines: PD pilot solo and with a PD assistant, 3
 
 models: data ## train and register the DL zoo, the five RL/imitation assistants, the crash predictor
 	$(PY) -m vip.train -m experiment=dl_zoo profile=$(PROFILE)
-	$(PY) -m vip.train -m experiment=rl_zoo profile=$(PROFILE)
-	$(PY) -m vip.train model=crash/gru profile=$(PROFILE)
+	$(PY) -m vip.train -m experiment=rl_zoo_and_crash profile=$(PROFILE)
 
 pilots: models ## pick the MARS twins by k-means, train the VIP twins and the Good assistant instance
 	$(PY) -m vip.select_pilots --profile $(PROFILE)

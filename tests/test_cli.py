@@ -33,6 +33,8 @@ def test_rl_zoo_jobs_and_its_data_check(tmp_path):
     prof.write_text("")
     argv = ["-m", "experiment=rl_zoo", f"data.mars.path={present}", f"data.mars.proficiency_path={prof}"]
     assert preflight(CONF_DIR, "train", argv, validate_train) == 5
+    argv[1] = "experiment=rl_zoo_and_crash"  # make models: the 5 assistants + the crash predictor
+    assert preflight(CONF_DIR, "train", argv, validate_train) == 6
 
 
 def test_missing_mandatory_group_lists_nested_options():
