@@ -400,7 +400,7 @@ def write_report(path: Path, ctx: dict) -> None:
         flown = [(role, out) for role, out in ctx["trained"].items() if out.get("spread_flights")]
         if flown:
             L += [f"VIP twins flown on {ctx.get('confirm_trials', '?')} trials at each sampling spread "
-                  "against their 3 people:", "",
+                  "against their group's people:", "",
                   f"| twin | spread | fidelity error | {head} |", "|" + "---|" * (len(FEATURES) + 3)]
             for role, out in flown:
                 for sp, c in out["spread_flights"].items():
@@ -562,7 +562,7 @@ def main(argv: list[str] | None = None) -> int:
             out["spread"] = sp
             out["spread_flights"] = {x: {**f, "error": fidelity_error(f, ref)} for x, f in flights.items()}
             print(f"[vip] {g}_vip → {mv.name} v{mv.version}, spread {sp:g} ("
-                  + ", ".join(f"{x:g}: {100 * fidelity_error(f, ref):.0f} %" for x, f in flights.items()) + ")")
+                  + ", ".join(f"{x:g}: {100 * f['error']:.0f} %" for x, f in out["spread_flights"].items()) + ")")
             ctx["trained"][f"{g}_vip"] = out
     if "assistant" in stages:
         out = train(model_overrides(chosen["good"], "mars", "good") + [f"seed={args.seed + 1}", *common])
