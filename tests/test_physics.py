@@ -69,3 +69,28 @@ def test_destabilizing_definition():
     th = np.array([0.1, 0.1, -0.1, 0.1, -0.1])
     om = np.array([0.2, -0.2, -0.2, 0.2, -0.2])
     assert physics.is_destabilizing(th, om, d).tolist() == [True, False, True, False, False]
+
+
+def test_a_rate_limited_device_clips_acceleration_and_velocity_and_is_unlimited_at_zero():
+    from vip.config import ConfigError, physics_params
+
+    dev = PhysicsParams(name="mars_device", k_gravity_rad_s2=10.472, accel_limit_rad_s2=np.pi,
+                        velocity_limit_rad_s=np.radians(300.0))
+    theta, omega = np.array([0.5, -0.5, 0.0]), np.array([0.0, 0.0, 5.235])
+    th, om, crashed = physics.step(dev, theta, omega, np.array([1.0, 0.0, 1.0]))
+    # full deflection + gravity would give > 20 rad/s²: clipped to π; gravity alone at −0.5 rad
+    # is 10.47·sin(0.5) ≈ 5.0 rad/s² outward: clipped too; the third is at the velocity limit
+    assert om == pytest.approx([np.pi * dev.dt_s, -np.pi * dev.dt_s, np.radians(300.0)])
+    assert th == pytest.approx(theta + dev.dt_s * om) and not crashed.any()
+    # a fall from rest at 15° cannot reach 60° in under 0.7 s on the limited device (0.65 s without)
+    for p, fastest in ((dev, 0.7), (MARS, 0.6)):
+        th, om, t = np.array([np.radians(15.0)]), np.zeros(1), 0.0
+        while abs(th[0]) < p.crash_angle_rad:
+            th, om, _ = physics.step(p, th, om, np.zeros(1))
+            t += p.dt_s
+        assert t > fastest
+    # 0 limits are the unlimited integrator, bit for bit
+    zero = PhysicsParams(k_gravity_rad_s2=10.472, accel_limit_rad_s2=0.0, velocity_limit_rad_s=0.0)
+    assert np.array_equal(physics.step(zero, theta, omega, np.ones(3))[0], physics.step(MARS, theta, omega, np.ones(3))[0])
+    with pytest.raises(ConfigError, match=r"^physics\.accel_limit_rad_s2=-1\.0 is invalid"):
+        physics_params({"accel_limit_rad_s2": -1.0})

@@ -63,6 +63,8 @@ def physics_params(section: Mapping) -> PhysicsParams:
     _check(p.k_damping_s >= 0, "physics.k_damping_s", p.k_damping_s, "a value ≥ 0")
     _check(p.joystick_gain_rad_s2 > 0, "physics.joystick_gain_rad_s2", p.joystick_gain_rad_s2, "a value > 0 rad/s²")
     _check(p.zero_input_drift_rad >= 0, "physics.zero_input_drift_rad", p.zero_input_drift_rad, "a value ≥ 0 rad")
+    _check(p.accel_limit_rad_s2 >= 0, "physics.accel_limit_rad_s2", p.accel_limit_rad_s2, "a value ≥ 0 rad/s² (0: no limit)")
+    _check(p.velocity_limit_rad_s >= 0, "physics.velocity_limit_rad_s", p.velocity_limit_rad_s, "a value ≥ 0 rad/s (0: no limit)")
     _check(0 < p.crash_angle_deg < 180, "physics.crash_angle_deg", p.crash_angle_deg, "a value in (0, 180) degrees")
     _check(0 <= p.reset_min_rad <= p.reset_max_rad < p.crash_angle_rad, "physics.reset_min_rad",
            p.reset_min_rad, "0 ≤ reset_min_rad ≤ reset_max_rad < the crash angle")

@@ -30,6 +30,10 @@ class PhysicsParams:
     joystick_gain_rad_s2: float = 20.0
     zero_input_drift_rad: float = 0.0
     crash_angle_deg: float = 60.0
+    # Kinematic limits of a rate-limited device (the MARS: |φ̈| ≤ 180 °/s², |φ̇| ≤ 300 °/s,
+    # Panic et al. 2015); 0 = unlimited, as in the VIP.
+    accel_limit_rad_s2: float = 0.0
+    velocity_limit_rad_s: float = 0.0
     reset_min_rad: float = 0.125
     reset_max_rad: float = 0.25
     dt_s: float = 0.005
@@ -84,10 +88,28 @@ def integrate(p: PhysicsParams, theta: np.ndarray, omega: np.ndarray, dt: float 
 
 def step(p: PhysicsParams, theta: np.ndarray, omega: np.ndarray, d: np.ndarray):
     """Advance every trial of the batch by one physics step; returns (θ, ω, crashed)."""
+    if p.accel_limit_rad_s2 or p.velocity_limit_rad_s:
+        return limited_step(p, theta, omega, d)
     theta, omega = apply_joystick(p, theta, omega, d)
     theta, omega = integrate(p, theta, omega)
     crashed = np.abs(theta) >= p.crash_angle_rad
     return theta, omega, crashed
+
+
+def limited_step(p: PhysicsParams, theta: np.ndarray, omega: np.ndarray, d: np.ndarray):
+    """One step of a rate-limited device: the total acceleration (passive + joystick) is clipped
+    to ±accel_limit_rad_s2 and the velocity to ±velocity_limit_rad_s (semi-implicit Euler over
+    dt_s; a 0 limit is no limit). Why: on such a device a fall builds up over a second or more
+    instead of a few hundred ms, which is what makes crashes visible 800 ms ahead."""
+    theta, _ = apply_joystick(p, theta, omega, d)  # only its zero-input drift; the joystick acts through a
+    a = accel(p, theta, omega) + p.joystick_gain_rad_s2 * d
+    if p.accel_limit_rad_s2:
+        a = np.minimum(np.maximum(a, -p.accel_limit_rad_s2), p.accel_limit_rad_s2)
+    omega = omega + p.dt_s * a
+    if p.velocity_limit_rad_s:
+        omega = np.minimum(np.maximum(omega, -p.velocity_limit_rad_s), p.velocity_limit_rad_s)
+    theta = theta + p.dt_s * omega
+    return theta, omega, np.abs(theta) >= p.crash_angle_rad
 
 
 def draw_reset_theta(p: PhysicsParams, rng: np.random.Generator, size=None) -> np.ndarray:
