@@ -1,6 +1,10 @@
 # Synthetic human population → the published MARS and VIP files (python -m vip.data.generate).
 #   python -m vip.data.generate                      # full size, seed 0, into outputs/data
 #   python -m vip.data.generate size=quick seed=3 out_dir=/tmp/data
+defaults:
+  - physics@mars_physics: mars   # physics of the MARS-format file: mars, or mars_device (the control box's
+  - _self_                       #   acceleration/velocity limits: physics@mars_physics=mars_device)
+
 size: full            # quick | full
 seed: 0               # population seed: per-person parameters and every trial's noise
 out_dir: outputs/data # writes <out_dir>/mars/{data_all,overall_proficiency}.csv and

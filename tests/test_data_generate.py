@@ -15,9 +15,9 @@ from vip.data import generate, loaders, schema
 CONF = str((__import__("pathlib").Path(__file__).parents[1] / "conf").resolve())
 
 
-def quick_cfg(out_dir, seed=0):
+def quick_cfg(out_dir, seed=0, *overrides):
     with initialize_config_dir(config_dir=CONF, version_base=None):
-        return compose("generate", overrides=["size=quick", f"seed={seed}", f"out_dir={out_dir}"])
+        return compose("generate", overrides=["size=quick", f"seed={seed}", f"out_dir={out_dir}", *overrides])
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +69,16 @@ def test_equal_seeds_give_identical_files(quick, tmp_path):
         assert filecmp.cmp(quick / rel, tmp_path / "a" / rel, shallow=False)
     assert not filecmp.cmp(quick / "mars/data_all.csv", tmp_path / "b/mars/data_all.csv", shallow=False)
     assert not list(tmp_path.rglob(".*.tmp"))
+
+
+def test_the_mars_file_can_be_flown_on_the_rate_limited_device(quick, tmp_path):
+    cfg = quick_cfg(tmp_path, 0, "physics@mars_physics=mars_device")
+    assert cfg.mars_physics.accel_limit_rad_s2 > 0
+    generate.generate(cfg)
+    assert not filecmp.cmp(quick / "mars/data_all.csv", tmp_path / "mars/data_all.csv", shallow=False)
+    assert filecmp.cmp(quick / "vip/vip_data_all.csv", tmp_path / "vip/vip_data_all.csv", shallow=False)
+    frame = loaders.load(tmp_path / "mars/data_all.csv")
+    assert frame["omega_rad_s"].abs().max() <= cfg.mars_physics.velocity_limit_rad_s + 1e-6
 
 
 def test_command_line_quick_run_within_budget(tmp_path):

@@ -1,6 +1,7 @@
 # The MARS with its control box's kinematic limits (Panic et al. 2015: |φ̈| ≤ 180 °/s², |φ̇| ≤ 300 °/s).
-# The `mars` preset has no limits; with them a fall builds up over a second or more. Not yet the
-# physics of the generated MARS-format file (vip.data.generate uses the `mars` constants).
+# The `mars` preset has no limits; with them a fall builds up over a second or more, so crashes
+# become visible 800 ms ahead. The MARS-format file is flown in `mars` unless asked for:
+#   python -m vip.data.generate physics@mars_physics=mars_device
 #   python -m vip.run physics=mars_device pilot=human_good
 name: mars_device
 k_gravity_rad_s2: 10.4720      # 600 °/s²

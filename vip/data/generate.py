@@ -27,7 +27,7 @@ from pathlib import Path
 import hydra
 import numpy as np
 import pyarrow as pa
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from vip.data import loaders, schema, synthetic
 from vip.policies.base import D, DESTAB, OMEGA, THETA
@@ -214,12 +214,13 @@ def _bar(total: int, desc: str):
 
 
 def generate_mars(out_dir, seed: int, n_per_group: dict | None, days: int, trials_per_day: int,
-                  duration_s: float, pre_trial_s: float, reset_s: float, pilot_rate_hz: float) -> dict:
+                  duration_s: float, pre_trial_s: float, reset_s: float, pilot_rate_hz: float,
+                  physics_params: physics.PhysicsParams = MARS_PHYSICS) -> dict:
     people = mars_people(n_per_group)
     n_trials = days * trials_per_day
     params = [synthetic.draw_person(p.group, p.index, seed) for p in people]
     pilot = synthetic.population_pilot(params, n_trials, sample_rate_hz=pilot_rate_hz, name="mars_population")
-    rate_hz, p = 50.0, MARS_PHYSICS
+    rate_hz, p = 50.0, physics_params
     log_every = int(round(1.0 / (rate_hz * p.dt_s)))
     K = int(round(duration_s / p.dt_s)) // log_every
     update, close = _bar(K, "MARS population")
@@ -260,11 +261,17 @@ def generate(cfg) -> dict:
     """Both files for config `cfg` (keys of conf/generate.yaml); returns what was written."""
     size = cfg.sizes[cfg.size]
     mars, vip = size.mars, size.vip
+    mars_physics = MARS_PHYSICS
+    if cfg.get("mars_physics") is not None:
+        from vip.config import physics_params
+
+        mars_physics = physics_params(OmegaConf.to_container(cfg.mars_physics, resolve=True))
     t0 = time.perf_counter()
     out = {
         "mars": generate_mars(cfg.out_dir, int(cfg.seed), dict(mars.people) if mars.people else None,
                               int(mars.days), int(mars.trials_per_day), float(mars.duration_s),
-                              float(mars.pre_trial_s), float(mars.reset_s), float(cfg.pilot_rate_hz)),
+                              float(mars.pre_trial_s), float(mars.reset_s), float(cfg.pilot_rate_hz),
+                              mars_physics),
         "vip": generate_vip(cfg.out_dir, int(cfg.seed), dict(vip.people) if vip.people else None,
                             int(vip.trials), float(vip.duration_s), float(cfg.pilot_rate_hz)),
     }
