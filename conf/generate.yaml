@@ -2,8 +2,8 @@
 #   python -m vip.data.generate                      # full size, seed 0, into outputs/data
 #   python -m vip.data.generate size=quick seed=3 out_dir=/tmp/data
 defaults:
-  - physics@mars_physics: mars   # physics of the MARS-format file: mars, or mars_device (the control box's
-  - _self_                       #   acceleration/velocity limits: physics@mars_physics=mars_device)
+  - physics@mars_physics: mars_device  # physics of the MARS-format file: the MARS with its control box's
+  - _self_                             #   acceleration/velocity limits; physics@mars_physics=mars: without them
 
 size: full            # quick | full
 seed: 0               # population seed: per-person parameters and every trial's noise

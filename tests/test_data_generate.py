@@ -71,14 +71,19 @@ def test_equal_seeds_give_identical_files(quick, tmp_path):
     assert not list(tmp_path.rglob(".*.tmp"))
 
 
-def test_the_mars_file_can_be_flown_on_the_rate_limited_device(quick, tmp_path):
-    cfg = quick_cfg(tmp_path, 0, "physics@mars_physics=mars_device")
-    assert cfg.mars_physics.accel_limit_rad_s2 > 0
+def test_the_mars_file_is_flown_on_the_rate_limited_device_unless_asked_otherwise(quick, tmp_path):
+    default = quick_cfg(tmp_path / "default")
+    assert default.mars_physics.accel_limit_rad_s2 > 0 and default.mars_physics.velocity_limit_rad_s > 0
+    assert generate.MARS_PHYSICS.accel_limit_rad_s2 == default.mars_physics.accel_limit_rad_s2
+    frame = loaders.load(quick / "mars/data_all.csv")
+    assert frame["omega_rad_s"].abs().max() <= default.mars_physics.velocity_limit_rad_s + 1e-6
+    cfg = quick_cfg(tmp_path, 0, "physics@mars_physics=mars")
+    assert cfg.mars_physics.get("accel_limit_rad_s2", 0.0) == 0
     generate.generate(cfg)
     assert not filecmp.cmp(quick / "mars/data_all.csv", tmp_path / "mars/data_all.csv", shallow=False)
     assert filecmp.cmp(quick / "vip/vip_data_all.csv", tmp_path / "vip/vip_data_all.csv", shallow=False)
-    frame = loaders.load(tmp_path / "mars/data_all.csv")
-    assert frame["omega_rad_s"].abs().max() <= cfg.mars_physics.velocity_limit_rad_s + 1e-6
+    unlimited = loaders.load(tmp_path / "mars/data_all.csv")
+    assert unlimited["omega_rad_s"].abs().max() > default.mars_physics.velocity_limit_rad_s
 
 
 def test_command_line_quick_run_within_budget(tmp_path):

@@ -312,12 +312,43 @@ def test_selection_report_lists_every_vip_twin_spread_flight_and_marks_the_chose
     choice = {g: {"index": i, "reference": "synthetic people", "fallback": False} for i, g in enumerate(sp.GROUPS)}
     flights = {1.0: {**feats, "crashes": 9.0, "error": 0.4}, 0.75: {**feats, "crashes": 6.0, "error": 0.1}}
     trained = {"good_vip": {"registered_name": "vip-dl-mlp-good-w0.2-vip", "version": "1", "test_mae": 0.05,
-                            "time_fit_s": 2.0, "spread": 0.75, "spread_flights": flights}}
+                            "time_fit_s": 2.0, "spread": 0.75, "spread_flights": flights,
+                            "from": "vip-dl-mlp-good-w0.2-mars/1"}}
     ctx = {"physics": "pyvip", "n_trials": 3, "duration_s": 30.0, "seed": 0, "time_fly_s": 1.0, "table": table,
            "choice": choice, "trained": trained, "confirm_trials": 10}
     path = tmp_path / "pilot_selection.md"
     sp.write_report(path, ctx)
     rows = [line for line in path.read_text().splitlines() if line.startswith("| good_vip")]
-    assert rows[0] == "| good_vip | `vip-dl-mlp-good-w0.2-vip` v1 | 0.0500 | 2 |"  # the trained-models table
+    assert rows[0] == ("| good_vip | `vip-dl-mlp-good-w0.2-vip` v1 | `vip-dl-mlp-good-w0.2-mars/1` | 0.0500 | 2 |")
     assert rows[1:] == ["| good_vip | 1 | 40 % | 9 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.000 |",
                     "| good_vip **chosen** | 0.75 | 10 % | 6 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.000 |"]
+
+
+def test_vip_twin_sources_start_with_the_mars_twin_then_follow_the_confirmed_errors():
+    from vip import select_pilots as sp
+
+    ch = {"index": 4, "confirmed": {(4, 1.0): {"error": 0.3}, (7, 1.0): {"error": 0.9}, (7, 0.5): {"error": 0.2},
+                                    (2, 1.0): {"error": 0.5}, (4, 0.5): {"error": 0.1}}}
+    assert sp.vip_twin_sources(ch, None) == [4, 7, 2]
+    assert sp.vip_twin_sources({"index": 3}, None) == [3]
+
+
+def test_a_vip_twin_that_misses_its_people_is_replaced_by_the_next_candidates_warm_start():
+    from vip import select_pilots as sp
+
+    errors = {"a": 0.85, "b": 0.20, "c": 0.05}
+    fitted = []
+
+    def fit_and_fly(src):
+        fitted.append(src)
+        return {"from": src, "error": errors[src]}
+
+    best, tried = sp.pick_vip_twin(["a", "b", "c"], fit_and_fly, tries=3)
+    assert best["from"] == "b" and fitted == ["a", "b"]  # stops at the first one within ±35 %
+    fitted.clear()
+    errors.update(b=0.6, c=0.7)
+    best, tried = sp.pick_vip_twin(["a", "b", "c"], fit_and_fly, tries=2)
+    assert best["from"] == "b" and fitted == ["a", "b"]  # none passes: the nearest of the tries
+    fitted.clear()
+    best, _ = sp.pick_vip_twin(["c", "a"], fit_and_fly, tries=3)
+    assert fitted == ["c", "a"] and best["from"] == "c"

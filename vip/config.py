@@ -14,8 +14,10 @@ import importlib
 import itertools
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Mapping
 
+import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from vip.sim.engine import TrialParams
@@ -70,6 +72,24 @@ def physics_params(section: Mapping) -> PhysicsParams:
            p.reset_min_rad, "0 ≤ reset_min_rad ≤ reset_max_rad < the crash angle")
     _check(0 < p.dt_s <= 0.05, "physics.dt_s", p.dt_s, "a step in (0, 0.05] s")
     return p
+
+
+PHYSICS_PRESET_DIR = Path(__file__).resolve().parent.parent / "conf" / "physics"
+
+
+def physics_from(preset: "str | Mapping | PhysicsParams | None") -> PhysicsParams:
+    """A preset name (conf/physics/<name>.yaml), a mapping of PhysicsParams fields, or params."""
+    if preset is None:
+        preset = "pyvip"
+    if isinstance(preset, PhysicsParams):
+        return preset
+    if isinstance(preset, str):
+        path = PHYSICS_PRESET_DIR / f"{preset}.yaml"
+        if not path.exists():
+            known = ", ".join(sorted(q.stem for q in PHYSICS_PRESET_DIR.glob("*.yaml")))
+            raise ConfigError(f"physics: no preset {preset!r} (conf/physics/{preset}.yaml); expected one of {known}")
+        preset = yaml.safe_load(path.read_text())
+    return physics_params(dict(preset))
 
 
 def trial_params(section: Mapping) -> TrialParams:

@@ -22,31 +22,16 @@ Every step's `info` carries `crashed` (bool), which the training curves count pe
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Mapping
 
 import gymnasium as gym
 import numpy as np
-import yaml
 from gymnasium import spaces
 
+from vip.config import physics_from
 from vip.sim import physics
 
 ENV_ID = "vip/Balance-v0"
-PRESET_DIR = Path(__file__).resolve().parent.parent / "conf" / "physics"
-
-
-def physics_from(preset: str | Mapping | physics.PhysicsParams | None) -> physics.PhysicsParams:
-    """A preset name (conf/physics/<name>.yaml), a mapping of PhysicsParams fields, or params."""
-    if preset is None:
-        preset = "pyvip"
-    if isinstance(preset, physics.PhysicsParams):
-        return preset
-    if isinstance(preset, str):
-        preset = yaml.safe_load((PRESET_DIR / f"{preset}.yaml").read_text())
-    from vip.config import physics_params  # validated, one-line errors
-
-    return physics_params(dict(preset))
 
 
 class BalanceEnv(gym.Env):

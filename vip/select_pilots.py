@@ -31,7 +31,10 @@ Steps (paper §4.2.1; REF chose the exemplars by hand, here the rule is code):
    3 people of its group (`model.source=vip model.people_per_group=3`) → aliases `<group>_vip`
    on `vip-twin-<group>-vip`. Three people are ~18 min of data, so the training continues from
    the group's MARS twin (`model.init_from`) at that twin's rate (`model.sample_rate_hz`, the
-   200-Hz VIP rows decimated to 50 Hz) with a smaller learning rate (`--vip-lr`).
+   200-Hz VIP rows decimated to 50 Hz) with a smaller learning rate (`--vip-lr`). A warm start
+   does not always carry over (a 0.3 s → 0.1 s recurrent twin can come out hovering), so when the
+   VIP twin is not within ±35 % of its people at any spread, the next confirmed MARS candidates
+   of its group are warm-started in turn (`--vip-candidates`, default 3) and the nearest wins.
 5. The Good architecture is retrained on MARS Good data with seed + 1 as a newer version of its
    name (tag instance=assistant): the assistant config of that architecture then loads a network
    distinct from the pilot (alias `good_mars` stays on the zoo version).
@@ -268,6 +271,28 @@ def confirm(table: pd.DataFrame, choice: dict, references: dict, fly_candidate, 
             ch["outside_cluster"] = best[0] not in ch["in_cluster"]
 
 
+def vip_twin_sources(choice_g: dict, table: pd.DataFrame) -> list[int]:
+    """Zoo rows a VIP twin may continue from, best first: the group's MARS twin, then the other
+    confirmed candidates by their best confirmed fidelity error."""
+    best: dict[int, float] = {}
+    for (i, _sp), c in choice_g.get("confirmed", {}).items():
+        best[i] = min(best.get(i, np.inf), float(c["error"]))
+    rest = sorted((i for i in best if i != choice_g["index"]), key=lambda i: (best[i], i))
+    return [choice_g["index"], *rest]
+
+
+def pick_vip_twin(sources: list, fit_and_fly, tries: int) -> tuple[dict, list[dict]]:
+    """Warm-start VIP twins from `sources` in order until one is within TOLERANCE (at most
+    `tries`); the one with the smallest fidelity error wins. `fit_and_fly(source)` → a dict with
+    `error` (its best spread's fidelity error). Returns (winner, every twin tried)."""
+    tried = []
+    for src in sources[:max(tries, 1)]:
+        tried.append(fit_and_fly(src))
+        if tried[-1]["error"] <= TOLERANCE:
+            break
+    return min(tried, key=lambda t: t["error"]), tried
+
+
 def best_spread(fly_at, ref, spreads: tuple[float, ...]) -> tuple[float, dict, dict]:
     """The sampling spread whose flight is nearest the people: (spread, its features, all flights)."""
     flights = {sp: fly_at(sp) for sp in spreads}
@@ -391,10 +416,11 @@ def write_report(path: Path, ctx: dict) -> None:
             L.append(f"| {g} | {ctx['ref_ids'][g]} | {_fmt_row(ref)} |")
         L.append("")
     if ctx.get("trained"):
-        L += ["## Models trained by this selection", "", "| role | registered | test MAE | fit time (s) |",
-              "|---|---|---|---|"]
+        L += ["## Models trained by this selection", "",
+              "| role | registered | continued from | test MAE | fit time (s) |", "|---|---|---|---|---|"]
         for role, out in ctx["trained"].items():
-            L.append(f"| {role} | `{out['registered_name']}` v{out['version']} | {out['test_mae']:.4f} | "
+            src = f"`{out['from']}`" if out.get("from") else "—"
+            L.append(f"| {role} | `{out['registered_name']}` v{out['version']} | {src} | {out['test_mae']:.4f} | "
                      f"{out['time_fit_s']:.0f} |")
         L.append("")
         flown = [(role, out) for role, out in ctx["trained"].items() if out.get("spread_flights")]
@@ -454,6 +480,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="trial seed of the solo flights and training seed")
     ap.add_argument("--population-seed", type=int, default=0, help="seed of the generated synthetic population")
     ap.add_argument("--people-per-group", type=int, default=3, help="VIP people per group for the VIP twins")
+    ap.add_argument("--vip-candidates", type=int, default=3,
+                    help="MARS candidates of a group a VIP twin may be warm-started from, tried in turn until "
+                         "one is within ±35 %% of its people (default 3)")
     ap.add_argument("--vip-lr", type=float, default=3e-4,
                     help="learning rate of the VIP twins, which continue from the MARS twins (default 3e-4)")
     ap.add_argument("--report", default="outputs/reports/pilot_selection.md")
@@ -505,7 +534,7 @@ def main(argv: list[str] | None = None) -> int:
         ctx["ref_ids"][g] = f"{len(ids)} MARS people"
         people_ids[("mars", g)] = (per_person, ", ".join(ids))
 
-    chosen = {}
+    chosen, sources = {}, {}
     if "select" in stages:
         t0 = time.perf_counter()
         rows = []
@@ -538,6 +567,9 @@ def main(argv: list[str] | None = None) -> int:
             mv = registry.resolve(f"models:/{r['name']}/{r['version']}")
             point_role(f"vip-twin-{g}-mars", f"{g}_mars", mv, choice[g].get("spread", 1.0))
             chosen[g] = {**parse_registered_name(r["name"]), "network": f"{r['name']}/{r['version']}"}
+            sources[g] = [{**parse_registered_name(table.loc[i, "name"]), "label": table.loc[i, "label"],
+                           "network": f"{table.loc[i, 'name']}/{table.loc[i, 'version']}"}
+                          for i in vip_twin_sources(choice[g], table)]
             print(f"[vip] {g}_mars → {r['label']} ({r['name']} v{r['version']})")
         report.parent.mkdir(parents=True, exist_ok=True)
         table.to_csv(report.with_name("pilot_features.csv"), index=False)
@@ -549,21 +581,30 @@ def main(argv: list[str] | None = None) -> int:
     common = [f"profile={args.profile}", f"physics={args.physics}", *args.override]
     if "twins" in stages:
         for g in GROUPS:
-            out = train(model_overrides(chosen[g], "vip", SUBSET_OF_GROUP[g])
-                        + vip_twin_overrides(chosen[g], args.people_per_group, args.vip_lr)
-                        + [f"seed={args.seed}", *common])
-            mv = registry.resolve(f"models:/{out['registered_name']}/{out['version']}")
-            module = registry.load_torch(f"models:/{mv.name}/{mv.version}")
             people, _ = synthetic_people("vip", g, args.population_seed, args.people_per_group)
             ref = fly_people(people, *confirm_args).mean()
-            sp, _, flights = best_spread(lambda x: fly(DLPolicy(module, f"{g}_vip", stochastic=True, spread=x),
-                                                       *confirm_args), ref, spreads)
-            point_role(f"vip-twin-{g}-vip", f"{g}_vip", mv, sp)
-            out["spread"] = sp
-            out["spread_flights"] = {x: {**f, "error": fidelity_error(f, ref)} for x, f in flights.items()}
-            print(f"[vip] {g}_vip → {mv.name} v{mv.version}, spread {sp:g} ("
-                  + ", ".join(f"{x:g}: {100 * f['error']:.0f} %" for x, f in out["spread_flights"].items()) + ")")
-            ctx["trained"][f"{g}_vip"] = out
+
+            def fit_and_fly(src, g=g, ref=ref):
+                out = train(model_overrides(src, "vip", SUBSET_OF_GROUP[g])
+                            + vip_twin_overrides(src, args.people_per_group, args.vip_lr)
+                            + [f"seed={args.seed}", *common])
+                module = registry.load_torch(f"models:/{out['registered_name']}/{out['version']}")
+                sp, _, flights = best_spread(lambda x: fly(DLPolicy(module, f"{g}_vip", stochastic=True, spread=x),
+                                                           *confirm_args), ref, spreads)
+                out["spread"], out["from"] = sp, src["network"]
+                out["spread_flights"] = {x: {**f, "error": fidelity_error(f, ref)} for x, f in flights.items()}
+                out["error"] = out["spread_flights"][sp]["error"]
+                print(f"[vip] {g}_vip from {src['network']}: {out['registered_name']} v{out['version']}, "
+                      f"spread {sp:g} (" + ", ".join(f"{x:g}: {100 * f['error']:.0f} %"
+                                                     for x, f in out["spread_flights"].items()) + ")")
+                return out
+
+            best, tried = pick_vip_twin(sources.get(g) or [chosen[g]], fit_and_fly, args.vip_candidates)
+            mv = registry.resolve(f"models:/{best['registered_name']}/{best['version']}")
+            point_role(f"vip-twin-{g}-vip", f"{g}_vip", mv, best["spread"])
+            print(f"[vip] {g}_vip → {mv.name} v{mv.version} (from {best['from']}), spread {best['spread']:g}")
+            for k, out in enumerate(tried, 1):
+                ctx["trained"][f"{g}_vip" if out is best else f"{g}_vip try {k} (not chosen)"] = out
     if "assistant" in stages:
         out = train(model_overrides(chosen["good"], "mars", "good") + [f"seed={args.seed + 1}", *common])
         from mlflow.tracking import MlflowClient

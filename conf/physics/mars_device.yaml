@@ -1,7 +1,7 @@
 # The MARS with its control box's kinematic limits (Panic et al. 2015: |φ̈| ≤ 180 °/s², |φ̇| ≤ 300 °/s).
 # The `mars` preset has no limits; with them a fall builds up over a second or more, so crashes
-# become visible 800 ms ahead. The MARS-format file is flown in `mars` unless asked for:
-#   python -m vip.data.generate physics@mars_physics=mars_device
+# become visible 800 ms ahead. The synthetic MARS-format file is flown on this preset
+# (conf/generate.yaml; physics@mars_physics=mars for the unlimited device). In the VIP:
 #   python -m vip.run physics=mars_device pilot=human_good
 name: mars_device
 k_gravity_rad_s2: 10.4720      # 600 °/s²

@@ -4,7 +4,7 @@
 person solo in the VIP (`pyvip` physics, 3 × 30 s each, through the engine), compares each
 group's mean with the paper's Table 1 MARS column, and writes `population.md` plus a phase plot
 per group and P(destabilizing) / P(corrective) against |θ| (the paper's Fig. 3). It also runs
-the same people in the `mars` physics (3 × 100 s) to show the MARS-format data stays plausible.
+the same people in the physics of the MARS-format file (`mars_device`, 3 × 100 s) to show the MARS-format data stays plausible.
 If a tracking URI is configured (`--tracking-uri` or MLFLOW_TRACKING_URI) the table, the checks
 and the figures are logged to MLflow as well.
 
@@ -134,6 +134,17 @@ def plot_probabilities(probs: dict[str, pd.DataFrame], path: Path) -> Path:
     return path
 
 
+def mars_physics_label(p) -> str:
+    """`name`: k_g and the device's limits in °/s² and °/s (the limits only where set)."""
+    deg = 180.0 / np.pi
+    parts = [f"k_g {p.k_gravity_rad_s2 * deg:.0f} °/s²"]
+    if p.accel_limit_rad_s2 > 0:
+        parts.append(f"|θ̈| ≤ {p.accel_limit_rad_s2 * deg:.0f} °/s²")
+    if p.velocity_limit_rad_s > 0:
+        parts.append(f"|θ̇| ≤ {p.velocity_limit_rad_s * deg:.0f} °/s")
+    return f"`{p.name}`: " + ", ".join(parts)
+
+
 def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = None) -> dict:
     out = Path(out_dir)
     fig_dir = out / "population"
@@ -165,7 +176,8 @@ def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = 
         "then averaged over the group's people.",
         markdown(side.T, digits=1),
         "## Checks\n\n" + "\n".join(f"- [{'x' if v else ' '}] {k}" for k, v in result.items()),
-        "## MARS physics (k_g 600 °/s²), same people, 3 × 100 s each\n\n" + markdown(mars_table, digits=1),
+        f"## MARS physics ({mars_physics_label(generate.MARS_PHYSICS)}), same people, 3 × 100 s each\n\n"
+        + markdown(mars_table, digits=1),
         f"## P(destabilizing) and P(corrective) vs |θ| (among commands, |d| ≥ {IDLE_ABS_D})\n\n" + "\n\n".join(prob_lines),
         "## Figures\n\n" + "\n".join(f"![{f.stem}](population/{f.name})" for f in figures),
     ]) + "\n"

@@ -5,7 +5,8 @@ downloaded here. The generator writes exactly the published layouts (`vip.data.s
 real `data_all.csv` can replace the synthetic one with no other change.
 
 MARS file: 34 people (9 Good / 17 Medium / 8 Bad, the real id numbers of each group), 2 days
-× 20 trials × 100 s of balancing, `mars` physics simulated at 200 Hz and logged at 50 Hz. Each
+× 20 trials × 100 s of balancing, `mars_device` physics (the MARS with its control box's
+acceleration and velocity limits) simulated at 200 Hz and logged at 50 Hz. Each
 trial starts with `pre_trial_s` of phase-1 rows at the initial state; each crash is logged as one
 phase-4 row (the beyond-boundary state) followed by `reset_s` of phase-1 rows at the reset
 state, then balancing (phase 3) resumes; `seconds` runs on through reset rows.
@@ -29,12 +30,16 @@ import numpy as np
 import pyarrow as pa
 from omegaconf import DictConfig, OmegaConf
 
+from vip.config import physics_from
 from vip.data import loaders, schema, synthetic
 from vip.policies.base import D, DESTAB, OMEGA, THETA
 from vip.sim import physics
 from vip.sim.engine import trial_generators
 
-MARS_PHYSICS = physics.PhysicsParams(name="mars", k_gravity_rad_s2=10.4720)
+# The MARS-format file is flown on the device with its control box's kinematic limits
+# (conf/physics/mars_device.yaml): without them a fall from an ordinary state ends inside 0.8 s
+# and crashes cannot be seen coming, unlike in the real MARS data.
+MARS_PHYSICS = physics_from("mars_device")
 PYVIP_PHYSICS = physics.PhysicsParams()
 
 MARS_GOOD = (3, 7, 8, 10, 16, 18, 25, 26, 29)
@@ -263,9 +268,7 @@ def generate(cfg) -> dict:
     mars, vip = size.mars, size.vip
     mars_physics = MARS_PHYSICS
     if cfg.get("mars_physics") is not None:
-        from vip.config import physics_params
-
-        mars_physics = physics_params(OmegaConf.to_container(cfg.mars_physics, resolve=True))
+        mars_physics = physics_from(OmegaConf.to_container(cfg.mars_physics, resolve=True))
     t0 = time.perf_counter()
     out = {
         "mars": generate_mars(cfg.out_dir, int(cfg.seed), dict(mars.people) if mars.people else None,

@@ -368,7 +368,7 @@ RECIPES = {"sac": _train_rl, "ddpg": _train_rl, "sac_bc": _train_bc, "ddpg_bc": 
 def fly_solo(model, physics: Mapping | None, evaluate: Mapping) -> dict[str, float]:
     """The deterministic policy as a pilot in the engine (no assistant): crashes and mean |θ|."""
     from vip import metrics
-    from vip.envs import physics_from
+    from vip.config import physics_from
     from vip.policies.rl import RLAssistant, SB3Actor
     from vip.sim.engine import TrialParams, simulate
 
