@@ -25,6 +25,11 @@ class RecordingDLPolicy(DLPolicy):
         return super().act(window, rows)
 
 
+def batch(fly_one):
+    """A selection's batched flight function from a one-flight stand-in."""
+    return lambda pairs: [fly_one(r, s) for r, s in pairs]
+
+
 def lstm_50hz(seed: int = 0):
     torch.manual_seed(seed)
     m = build("lstm", window_s=0.2, sample_rate_hz=50.0).eval()
@@ -216,18 +221,18 @@ def test_exemplar_is_the_candidate_with_the_smallest_fidelity_error_and_confirma
     assert [out.loc[i, "name"] for i in choice["good"]["ranked"]][:2] == ["near-good", "far-good"]
     # confirmation flights on more trials overturn a lucky short flight
     flights = {"near-good": {**people, "crashes": 16.0}, "far-good": {**people, "crashes": 11.0}}
-    sp.confirm(out, {"good": choice["good"]}, {"good": people}, lambda r, s: flights.get(r["name"], dict(people * 0.2)),
-               top=2)
+    sp.confirm(out, {"good": choice["good"]}, {"good": people},
+               batch(lambda r, s: flights.get(r["name"], dict(people * 0.2))), top=2)
     assert out.loc[choice["good"]["index"], "name"] == "far-good" and choice["good"]["spread"] == 1.0
     assert choice["good"]["confirmed"][(choice["good"]["index"], 1.0)]["error"] == pytest.approx(0.1)
     # each candidate at each spread: a narrower spread that crashes as the people do wins
     by_spread = {1.0: {**people, "crashes": 20.0}, 0.5: {**people, "crashes": 10.5}}
     sp.confirm(out, {"good": choice["good"]}, {"good": people},
-               lambda r, s: by_spread[s] if r["name"] == "near-good" else {**people, "crashes": 30.0},
+               batch(lambda r, s: by_spread[s] if r["name"] == "near-good" else {**people, "crashes": 30.0}),
                top=2, spreads=(1.0, 0.5))
     assert out.loc[choice["good"]["index"], "name"] == "near-good" and choice["good"]["spread"] == 0.5
     assert len(choice["good"]["confirmed"]) == 4
-    assert sp.best_spread(lambda s: by_spread[s], people, (1.0, 0.5))[0] == 0.5
+    assert sp.best_spread(lambda spreads: [by_spread[s] for s in spreads], people, (1.0, 0.5))[0] == 0.5
 
 
 def test_warm_start_continues_from_a_registered_model_of_the_same_shape(store):
@@ -270,10 +275,10 @@ def test_confirmation_looks_outside_the_cluster_when_no_cluster_member_passes():
     table = pd.DataFrame([{"name": n} for n in ("hover", "near", "far")])
     ch = {"ranked": [0], "matching": [1, 2, 0], "in_cluster": {0}}
     feats = {"hover": people * 0.2, "near": people * 1.1, "far": people * 2.0}
-    sp.confirm(table, {"good": ch}, {"good": people}, lambda r, s: feats[r["name"]], top=1)
+    sp.confirm(table, {"good": ch}, {"good": people}, batch(lambda r, s: feats[r["name"]]), top=1)
     assert ch["index"] == 1 and ch["outside_cluster"] and set(k[0] for k in ch["confirmed"]) == {0, 1}
     ch = {"ranked": [1], "matching": [1, 2], "in_cluster": {1}}   # the cluster member passes: nobody else flies
-    sp.confirm(table, {"good": ch}, {"good": people}, lambda r, s: feats[r["name"]], top=1)
+    sp.confirm(table, {"good": ch}, {"good": people}, batch(lambda r, s: feats[r["name"]]), top=1)
     assert ch["index"] == 1 and not ch["outside_cluster"] and set(k[0] for k in ch["confirmed"]) == {1}
 
 
@@ -352,3 +357,16 @@ def test_a_vip_twin_that_misses_its_people_is_replaced_by_the_next_candidates_wa
     fitted.clear()
     best, _ = sp.pick_vip_twin(["c", "a"], fit_and_fly, tries=3)
     assert fitted == ["c", "a"] and best["from"] == "c"
+
+
+def test_solo_flights_give_the_same_numbers_in_one_process_or_two():
+    from vip.solo_flights import SoloFlights
+
+    torch.manual_seed(0)
+    m = build("mlp", window_s=0.2, sample_rate_hz=50.0, head="mixture", n_components=2).eval()
+    m.fit_normalization([0.0, 0.0, 0.0], [0.2, 0.5, 0.3], 0.0, 0.3)
+    jobs = [(m, "twin", 1.0), (m, "twin", 0.5), (lstm_50hz(), "lstm", 1.0)]
+    physics = PhysicsParams()
+    one = SoloFlights(physics, 2, 3.0, 7, n_jobs=1).twins(jobs)
+    two = SoloFlights(physics, 2, 3.0, 7, n_jobs=2).twins(jobs)
+    assert one == two and one[0] != one[1]

@@ -43,11 +43,15 @@ Steps (paper §4.2.1; REF chose the exemplars by hand, here the rule is code):
    trials each) in the same physics, the relative differences, the ±35 % check and the
    Good < Medium < Bad ordering.
 
+The solo flights run in `--jobs` worker processes (default one per core, `vip.solo_flights`);
+every flight is seeded by trial index, so the report does not depend on how many.
+
 Reports: outputs/reports/pilot_selection.md (+ pilot_features.csv), logged to an MLflow run.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -55,13 +59,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from vip.solo_flights import FEATURES, SoloFlights
+
 ROOT = Path(__file__).resolve().parent.parent
 CONF_DIR = ROOT / "conf"
 GROUPS = ("good", "med", "bad")
 SUBSET_OF_GROUP = {"good": "good", "med": "med", "bad": "bad"}
 SYNTH_GROUP = {"good": "good", "med": "medium", "bad": "bad"}
-FEATURES = ("crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean_abs_omega_deg_s",
-            "sd_omega_deg_s", "rms_omega_deg_s", "mean_abs_d")
 OSCILLATION = ("sd_theta_deg", "mean_abs_omega_deg_s", "rms_omega_deg_s")
 FIDELITY = ("crashes", "pct_destab", "mean_abs_theta_deg", "rms_omega_deg_s")
 PAPER_EXEMPLARS = {"good": ("lstm", "good", 0.2, 0.0), "med": ("gru", "med", 0.3, 0.1), "bad": ("mlp", "bad", 0.5, 0.0)}
@@ -78,30 +82,6 @@ def _paper_label(arch: str, subset: str, window_s: float, future_s: float) -> st
 
 # ---------------------------------------------------------------------------------------------
 # Flying
-
-
-def fly(policy, physics, n_trials: int, duration_s: float, seed: int) -> dict:
-    """Solo metrics of one pilot (crashes summed over the trials, the rest averaged)."""
-    from vip import metrics
-    from vip.sim.engine import TrialParams, simulate
-
-    log = simulate(physics, TrialParams(n_trials=n_trials, duration_s=duration_s, seed=seed), policy)
-    per = metrics.per_trial(log.to_frame())
-    return {k: float(per[k].sum() if k == "crashes" else per[k].mean()) for k in FEATURES}
-
-
-def fly_people(people, physics, n_trials: int, duration_s: float, seed: int, rate_hz: float = 50.0) -> pd.DataFrame:
-    """Per-person solo metrics of synthetic people (one batch: n_trials trials per person)."""
-    from vip import metrics
-    from vip.data.synthetic import population_pilot
-    from vip.sim.engine import TrialParams, simulate
-
-    pilot = population_pilot(people, trials_per_person=n_trials, sample_rate_hz=rate_hz)
-    log = simulate(physics, TrialParams(n_trials=n_trials * len(people), duration_s=duration_s, seed=seed), pilot)
-    per = metrics.per_trial(log.to_frame())
-    per["person"] = np.arange(len(per)) // n_trials
-    agg = {k: ("sum" if k == "crashes" else "mean") for k in FEATURES}
-    return per.groupby("person")[list(FEATURES)].agg(agg)
 
 
 def synthetic_people(source: str, group: str, population_seed: int, per_group: int | None = None):
@@ -239,14 +219,14 @@ def select(table: pd.DataFrame, references: dict[str, pd.Series]) -> tuple[pd.Da
     return table, choice
 
 
-def confirm(table: pd.DataFrame, choice: dict, references: dict, fly_candidate, top: int,
+def confirm(table: pd.DataFrame, choice: dict, references: dict, fly_candidates, top: int,
             spreads: tuple[float, ...] = (1.0,)) -> None:
     """Re-fly the `top` best candidates of each group with more trials (3 trials put a Good
     group's ~5 crashes at ±45 % Poisson noise), each at every sampling `spread`, and re-rank the
     (candidate, spread) pairs on those flights. If none is within TOLERANCE, the `top` best
     models of the matching subset outside the pool are flown too and the choice is marked
     `outside_cluster` when one of them wins. Updates `choice[g]` in place (index, spread,
-    confirmed flights). `fly_candidate(row, spread)` → solo features."""
+    confirmed flights). `fly_candidates([(row, spread), …])` → their solo features, in order."""
     for g, ch in choice.items():
         ref = references.get(g)
         if ref is None:
@@ -255,9 +235,8 @@ def confirm(table: pd.DataFrame, choice: dict, references: dict, fly_candidate, 
         flights = {}
 
         def fly_all(indices):
-            for i in indices:
-                for sp in spreads:
-                    flights[(i, sp)] = fly_candidate(table.loc[i], sp)
+            keys = [(i, sp) for i in indices for sp in spreads]
+            flights.update(zip(keys, fly_candidates([(table.loc[i], sp) for i, sp in keys])))
 
         fly_all(ch["ranked"][:max(top, 1)])
         errs = {key: fidelity_error(f, ref) for key, f in flights.items()}
@@ -293,9 +272,10 @@ def pick_vip_twin(sources: list, fit_and_fly, tries: int) -> tuple[dict, list[di
     return min(tried, key=lambda t: t["error"]), tried
 
 
-def best_spread(fly_at, ref, spreads: tuple[float, ...]) -> tuple[float, dict, dict]:
-    """The sampling spread whose flight is nearest the people: (spread, its features, all flights)."""
-    flights = {sp: fly_at(sp) for sp in spreads}
+def best_spread(fly_spreads, ref, spreads: tuple[float, ...]) -> tuple[float, dict, dict]:
+    """The sampling spread whose flight is nearest the people: (spread, its features, all flights).
+    `fly_spreads(spreads)` → the features of a flight at each spread, in order."""
+    flights = dict(zip(spreads, fly_spreads(spreads)))
     sp = min(flights, key=lambda k: (fidelity_error(flights[k], ref), -k))
     return sp, flights[sp], flights
 
@@ -485,6 +465,9 @@ def main(argv: list[str] | None = None) -> int:
                          "one is within ±35 %% of its people (default 3)")
     ap.add_argument("--vip-lr", type=float, default=3e-4,
                     help="learning rate of the VIP twins, which continue from the MARS twins (default 3e-4)")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="worker processes for the solo flights (default: one per core; the numbers do not "
+                         "depend on it)")
     ap.add_argument("--report", default="outputs/reports/pilot_selection.md")
     ap.add_argument("-o", "--override", action="append", default=[],
                     help="Hydra override for vip.train and the store (tracking.uri=..., data.vip.path=...)")
@@ -507,7 +490,6 @@ def main(argv: list[str] | None = None) -> int:
 
     from vip import registry, tracking
     from vip.config import physics_params, to_container
-    from vip.policies.dl import DLPolicy
     from vip.training.dl import parse_registered_name
 
     torch.set_num_threads(1)
@@ -517,8 +499,8 @@ def main(argv: list[str] | None = None) -> int:
     c = to_container(base)
     physics = physics_params(c["physics"])
     exp_id = tracking.prepare_store(c["tracking"])
-    fly_args = (physics, args.n_trials, args.duration_s, args.seed)
-    confirm_args = (physics, args.confirm_trials, args.duration_s, args.seed)
+    flights = SoloFlights(physics, args.n_trials, args.duration_s, args.seed, args.jobs)
+    confirm_flights = SoloFlights(physics, args.confirm_trials, args.duration_s, args.seed, args.jobs)
     ctx = {"physics": args.physics, "n_trials": args.n_trials, "duration_s": args.duration_s, "seed": args.seed,
            "confirm_trials": args.confirm_trials, "trained": {}, "fidelity": {}, "references": {}, "ref_ids": {},
            "confirm_references": {}}
@@ -526,10 +508,12 @@ def main(argv: list[str] | None = None) -> int:
 
     # references: the synthetic people of each group, same physics and trials
     people_ids = {}
-    for g in GROUPS:
-        people, ids = synthetic_people("mars", g, args.population_seed)
-        ctx["references"][g] = fly_people(people, *fly_args).mean()
-        per_person = fly_people(people, *confirm_args)
+    mars_people = {g: synthetic_people("mars", g, args.population_seed) for g in GROUPS}
+    short = flights.people([mars_people[g][0] for g in GROUPS])
+    long = confirm_flights.people([mars_people[g][0] for g in GROUPS])
+    for g, s_flight, per_person in zip(GROUPS, short, long):
+        ids = mars_people[g][1]
+        ctx["references"][g] = s_flight.mean()
         ctx["confirm_references"][g] = per_person.mean()
         ctx["ref_ids"][g] = f"{len(ids)} MARS people"
         people_ids[("mars", g)] = (per_person, ", ".join(ids))
@@ -542,9 +526,9 @@ def main(argv: list[str] | None = None) -> int:
         if not versions:
             raise SystemExit("vip.select_pilots: error: no MARS zoo model is registered in "
                              f"{mlflow.get_registry_uri()}; train them with: python -m vip.train -m experiment=dl_zoo")
-        for p, mv in versions:
-            pol = DLPolicy(registry.load_torch(f"models:/{mv.name}/{mv.version}"), name=mv.name, stochastic=True)
-            feats = fly(pol, *fly_args)
+        solo = flights.twins([(registry.load_torch(f"models:/{mv.name}/{mv.version}"), mv.name, 1.0)
+                              for _, mv in versions])
+        for (p, mv), feats in zip(versions, solo):
             rows.append({"name": mv.name, "version": mv.version, "arch": p["arch"], "subset": p["subset"],
                          "window_s": p["window_s"], "future_s": p["future_s"],
                          "label": _paper_label(p["arch"], p["subset"], p["window_s"], p["future_s"]),
@@ -555,12 +539,11 @@ def main(argv: list[str] | None = None) -> int:
         table = pd.DataFrame(rows)
         table, choice = select(table, ctx["references"])
 
-        def fly_candidate(r, spread):
-            pol = DLPolicy(registry.load_torch(f"models:/{r['name']}/{r['version']}"), name=r["name"],
-                           stochastic=True, spread=spread)
-            return fly(pol, *confirm_args)
+        def fly_candidates(pairs):
+            return confirm_flights.twins([(registry.load_torch(f"models:/{r['name']}/{r['version']}"), r["name"], sp)
+                                          for r, sp in pairs])
 
-        confirm(table, choice, ctx["confirm_references"], fly_candidate, args.confirm_top, spreads)
+        confirm(table, choice, ctx["confirm_references"], fly_candidates, args.confirm_top, spreads)
         ctx["table"], ctx["choice"] = table, choice
         for g in GROUPS:
             r = table.loc[choice[g]["index"]]
@@ -582,17 +565,17 @@ def main(argv: list[str] | None = None) -> int:
     if "twins" in stages:
         for g in GROUPS:
             people, _ = synthetic_people("vip", g, args.population_seed, args.people_per_group)
-            ref = fly_people(people, *confirm_args).mean()
+            ref = confirm_flights.people([people])[0].mean()
 
             def fit_and_fly(src, g=g, ref=ref):
                 out = train(model_overrides(src, "vip", SUBSET_OF_GROUP[g])
                             + vip_twin_overrides(src, args.people_per_group, args.vip_lr)
                             + [f"seed={args.seed}", *common])
                 module = registry.load_torch(f"models:/{out['registered_name']}/{out['version']}")
-                sp, _, flights = best_spread(lambda x: fly(DLPolicy(module, f"{g}_vip", stochastic=True, spread=x),
-                                                           *confirm_args), ref, spreads)
+                sp, _, by_spread = best_spread(
+                    lambda xs: confirm_flights.twins([(module, f"{g}_vip", x) for x in xs]), ref, spreads)
                 out["spread"], out["from"] = sp, src["network"]
-                out["spread_flights"] = {x: {**f, "error": fidelity_error(f, ref)} for x, f in flights.items()}
+                out["spread_flights"] = {x: {**f, "error": fidelity_error(f, ref)} for x, f in by_spread.items()}
                 out["error"] = out["spread_flights"][sp]["error"]
                 print(f"[vip] {g}_vip from {src['network']}: {out['registered_name']} v{out['version']}, "
                       f"spread {sp:g} (" + ", ".join(f"{x:g}: {100 * f['error']:.0f} %"
@@ -612,24 +595,25 @@ def main(argv: list[str] | None = None) -> int:
         MlflowClient().set_model_version_tag(out["registered_name"], out["version"], "instance", "assistant")
         ctx["trained"]["good assistant instance"] = out
     if "fidelity" in stages:
+        twins = {}
         for src in ("mars", "vip"):
             for g in GROUPS:
-                twin = f"{g}_{src}"
                 try:
-                    mv = registry.resolve(f"models:/vip-twin-{g}-{src}@{twin}")
+                    twins[(src, g)] = registry.resolve(f"models:/vip-twin-{g}-{src}@{g}_{src}")
                 except registry.ModelNotRegistered:
                     continue
-                feats = fly(DLPolicy(registry.load_torch(f"models:/vip-twin-{g}-{src}@{twin}"), twin, stochastic=True,
-                                     spread=float(mv.tags.get("spread", 1.0))), *confirm_args)
-                if src == "mars":
-                    per_person, ids = people_ids[("mars", g)]
-                else:
-                    people, idl = synthetic_people("vip", g, args.population_seed, args.people_per_group)
-                    per_person, ids = fly_people(people, *confirm_args), ", ".join(idl)
-                ref, rel, ok = fidelity_rows(feats, per_person)
-                ctx["fidelity"][twin] = {"twin": feats, "people": ref, "rel": rel, "ok": ok,
-                                         "n_people": len(per_person), "ids": ids, "network": mv.tags.get("network")}
-                print(f"[vip] fidelity {twin}: " + ", ".join(f"{k} {100 * rel[k]:+.0f} %" for k in FIDELITY))
+        solo = confirm_flights.twins([(registry.load_torch(f"models:/vip-twin-{g}-{src}@{g}_{src}"), f"{g}_{src}",
+                                       float(mv.tags.get("spread", 1.0))) for (src, g), mv in twins.items()])
+        vip_people = {g: synthetic_people("vip", g, args.population_seed, args.people_per_group)
+                      for src, g in twins if src == "vip"}
+        people_ids.update({("vip", g): (per_person, ", ".join(vip_people[g][1])) for g, per_person in
+                           zip(vip_people, confirm_flights.people([p for p, _ in vip_people.values()]))})
+        for ((src, g), mv), feats in zip(twins.items(), solo):
+            twin, (per_person, ids) = f"{g}_{src}", people_ids[(src, g)]
+            ref, rel, ok = fidelity_rows(feats, per_person)
+            ctx["fidelity"][twin] = {"twin": feats, "people": ref, "rel": rel, "ok": ok,
+                                     "n_people": len(per_person), "ids": ids, "network": mv.tags.get("network")}
+            print(f"[vip] fidelity {twin}: " + ", ".join(f"{k} {100 * rel[k]:+.0f} %" for k in FIDELITY))
     if "table" not in ctx:
         prev = report.with_name("pilot_features.csv")
         if prev.exists():

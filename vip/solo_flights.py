@@ -1,0 +1,78 @@
+"""Solo flights: the pilot selection's measurements of zoo models, twins and synthetic people.
+
+Why a module of its own: the selection flies a few hundred independent batches (every zoo model,
+every candidate at every sampling spread, every VIP twin). Each flight's trials are seeded by
+trial index (`vip.sim.engine.trial_generators`), so flights can run in worker processes and give
+the same numbers as one after another in a single process; `SoloFlights(n_jobs=2)` spreads them
+over two cores.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+FEATURES = ("crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean_abs_omega_deg_s",
+            "sd_omega_deg_s", "rms_omega_deg_s", "mean_abs_d")
+
+
+def fly(policy, physics, n_trials: int, duration_s: float, seed: int) -> dict:
+    """Solo metrics of one pilot (crashes summed over the trials, the rest averaged)."""
+    from vip import metrics
+    from vip.sim.engine import TrialParams, simulate
+
+    log = simulate(physics, TrialParams(n_trials=n_trials, duration_s=duration_s, seed=seed), policy)
+    per = metrics.per_trial(log.to_frame())
+    return {k: float(per[k].sum() if k == "crashes" else per[k].mean()) for k in FEATURES}
+
+
+def fly_people(people, physics, n_trials: int, duration_s: float, seed: int, rate_hz: float = 50.0) -> pd.DataFrame:
+    """Per-person solo metrics of synthetic people (one batch: n_trials trials per person)."""
+    from vip import metrics
+    from vip.data.synthetic import population_pilot
+    from vip.sim.engine import TrialParams, simulate
+
+    pilot = population_pilot(people, trials_per_person=n_trials, sample_rate_hz=rate_hz)
+    log = simulate(physics, TrialParams(n_trials=n_trials * len(people), duration_s=duration_s, seed=seed), pilot)
+    per = metrics.per_trial(log.to_frame())
+    per["person"] = np.arange(len(per)) // n_trials
+    agg = {k: ("sum" if k == "crashes" else "mean") for k in FEATURES}
+    return per.groupby("person")[list(FEATURES)].agg(agg)
+
+
+def fly_twin(module, name: str, spread: float, physics, n_trials: int, duration_s: float, seed: int) -> dict:
+    """One DL network flown as a sampling twin at `spread` (one torch thread: workers share cores)."""
+    import torch
+
+    from vip.policies.dl import DLPolicy
+
+    torch.set_num_threads(1)
+    return fly(DLPolicy(module, name, stochastic=True, spread=spread), physics, n_trials, duration_s, seed)
+
+
+@dataclass(frozen=True)
+class SoloFlights:
+    """The trials every flight of a selection shares, and how many processes fly them."""
+
+    physics: object
+    n_trials: int
+    duration_s: float
+    seed: int
+    n_jobs: int = 1
+
+    def _map(self, fn, tasks: list[tuple]) -> list:
+        args = (self.physics, self.n_trials, self.duration_s, self.seed)
+        if self.n_jobs <= 1 or len(tasks) < 2:
+            return [fn(*t, *args) for t in tasks]
+        from joblib import Parallel, delayed
+
+        return Parallel(n_jobs=min(self.n_jobs, len(tasks)), backend="loky")(delayed(fn)(*t, *args) for t in tasks)
+
+    def twins(self, jobs: list[tuple]) -> list[dict]:
+        """Solo features of each (torch module, name, spread) in `jobs`, in order."""
+        return self._map(fly_twin, jobs)
+
+    def people(self, groups: list) -> list[pd.DataFrame]:
+        """Per-person solo metrics of each list of synthetic people in `groups`, in order."""
+        return self._map(fly_people, [(people,) for people in groups])
