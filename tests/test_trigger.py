@@ -1,5 +1,6 @@
 """The suggestion rule on hand-made sequences (vip.sim.trigger docstring)."""
 import numpy as np
+import pytest
 
 from vip.sim.trigger import ACTOR_ASSISTANT, ACTOR_PILOT, GateParams, SuggestionFollower, triggered
 
@@ -12,10 +13,10 @@ def test_gate_with_and_without_predictor():
     assert triggered(np.radians([12.0]), np.array([True]), GateParams()).tolist() == [False]  # strict
 
 
-def run(trig, accept_u, tau_s=0.02, dt=0.005, noise=0.0, p=0.8):
+def run(trig, accept_u, tau_s=0.02, dt=0.005, noise=0.0, p=0.8, follow="lagged"):
     """One trial: pilot always 0.1, assistant output = step index (so we can see which was used)."""
     n_steps = len(trig)
-    f = SuggestionFollower(1, p, dt)
+    f = SuggestionFollower(1, p, dt, follow)
     hist = np.arange(n_steps, dtype=float)[None, :]
     out = []
     for n in range(n_steps):
@@ -57,3 +58,13 @@ def test_end_episode_after_crash():
     f.end_episode(np.array([0]))
     _, actor = f.execute(3, np.array([True]), np.zeros(1), hist, np.zeros(1), np.zeros(1), np.array([0.005]))
     assert actor[0] == ACTOR_PILOT  # the reaction delay starts again
+
+
+def test_onset_follow_waits_the_delay_once_then_executes_the_current_suggestion():
+    trig = [False, True, True, True, True, True, True]
+    out = run(trig, accept_u=[0.0] * 7, tau_s=0.02, follow="onset")  # δ = 4 steps from step 1
+    assert [a for _, a in out] == [ACTOR_PILOT] * 5 + [ACTOR_ASSISTANT] * 2
+    assert out[5][0] == 5.0 and out[6][0] == 6.0  # a_n, not a_{n−4}
+    assert all(d == 0.1 for d, _ in out[:5])
+    with pytest.raises(ValueError, match="follow='late'"):
+        SuggestionFollower(1, 0.8, 0.005, "late")

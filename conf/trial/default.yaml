@@ -7,3 +7,5 @@ acceptance_prob: 0.8           # P(the pilot executes the delayed suggestion) pe
 reaction_delay_s: 0.4          # τ = reaction_delay_s + U(−jitter, +jitter), drawn per suggestion episode
 reaction_delay_jitter_s: 0.05
 execution_noise: 0.05          # half-width of the uniform noise added to executed suggestions
+follow: lagged                 # lagged: each accepted step executes the suggestion issued τ earlier;
+                               # onset: τ delays only the episode's start, then the current suggestion

@@ -39,6 +39,7 @@ class TrialParams:
     reaction_delay_s: float = 0.4
     reaction_delay_jitter_s: float = 0.05
     execution_noise: float = 0.05
+    follow: str = "lagged"  # which suggestion a reacted pilot executes: see vip.sim.trigger
 
 
 @dataclass(frozen=True)
@@ -164,7 +165,7 @@ def simulate_cells(
     prob = np.full(R, np.nan)
     alarm = np.zeros(R, dtype=bool)
     assist_hist = np.zeros((R, N)) if helpers else None
-    follower = SuggestionFollower(R, trial.acceptance_prob, p.dt_s)
+    follower = SuggestionFollower(R, trial.acceptance_prob, p.dt_s, trial.follow)
     pilot_only = np.full(R, ACTOR_PILOT, dtype=np.int8)
     mixed = bool(helpers) and bool(solo.any())
     gate = crash_gate.gate if crash_gate is not None else GateParams()

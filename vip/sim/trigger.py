@@ -18,6 +18,11 @@ steps, δ = round(τ / dt). The assistant issues a suggestion a_n every triggere
     not triggered        : d_n = pilot_n
 
 with p = acceptance_prob, u_n ~ U(0, 1) drawn per step. d_n is then clipped to [−1, 1].
+That is `follow: lagged` (the default, DESIGN §4): a constant lag δ for the whole episode. With
+`follow: onset` the delay applies only at the episode's start: from n − s ≥ δ on, an accepted
+step executes the current suggestion a_n + U(−noise, +noise) (a pilot who reacts to the cue
+appearing, then tracks it). The choice matters: a 0.4-s constant lag around a pendulum whose time
+constant is ~0.37 s turns a high-gain RL assistant's suggestions into destabilizing ones.
 All draws come from the trial's own engine generator, so trial i of every cell of a pilot sees the
 same initial state, reset states, u_n, noise and τ draws (common random numbers).
 
@@ -58,7 +63,12 @@ class SuggestionFollower:
     `assistant_history[b, n]` must hold the assistant's raw output at step n (the engine writes it
     before calling `execute`)."""
 
-    def __init__(self, n_trials: int, acceptance_prob: float, dt_s: float):
+    FOLLOW = ("lagged", "onset")
+
+    def __init__(self, n_trials: int, acceptance_prob: float, dt_s: float, follow: str = "lagged"):
+        if follow not in self.FOLLOW:
+            raise ValueError(f"follow={follow!r}: expected one of {', '.join(self.FOLLOW)}")
+        self.lagged = follow == "lagged"
         self.p = acceptance_prob
         self.dt_s = dt_s
         self.prev_triggered = np.zeros(n_trials, dtype=bool)
@@ -93,7 +103,7 @@ class SuggestionFollower:
         follow = trig & (n - self.start >= self.delay) & (accept_u < self.p)
         if not follow.any():
             return pilot, self.pilot_only
-        issued = np.clip(n - self.delay, 0, None)
+        issued = np.clip(n - self.delay, 0, None) if self.lagged else np.full(len(self.rows), n)
         suggestion = assistant_history[self.rows, issued] + noise
         d = np.where(follow, suggestion, pilot)
         actor = np.where(follow, ACTOR_ASSISTANT, ACTOR_PILOT).astype(np.int8)
