@@ -334,8 +334,8 @@ def test_vip_twin_sources_start_with_the_mars_twin_then_follow_the_confirmed_err
 
     ch = {"index": 4, "confirmed": {(4, 1.0): {"error": 0.3}, (7, 1.0): {"error": 0.9}, (7, 0.5): {"error": 0.2},
                                     (2, 1.0): {"error": 0.5}, (4, 0.5): {"error": 0.1}}}
-    assert sp.vip_twin_sources(ch, None) == [4, 7, 2]
-    assert sp.vip_twin_sources({"index": 3}, None) == [3]
+    assert sp.vip_twin_sources(ch) == [4, 7, 2]
+    assert sp.vip_twin_sources({"index": 3}) == [3]
 
 
 def test_a_vip_twin_that_misses_its_people_is_replaced_by_the_next_candidates_warm_start():

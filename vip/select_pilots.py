@@ -250,7 +250,7 @@ def confirm(table: pd.DataFrame, choice: dict, references: dict, fly_candidates,
             ch["outside_cluster"] = best[0] not in ch["in_cluster"]
 
 
-def vip_twin_sources(choice_g: dict, table: pd.DataFrame) -> list[int]:
+def vip_twin_sources(choice_g: dict) -> list[int]:
     """Zoo rows a VIP twin may continue from, best first: the group's MARS twin, then the other
     confirmed candidates by their best confirmed fidelity error."""
     best: dict[int, float] = {}
@@ -540,8 +540,9 @@ def main(argv: list[str] | None = None) -> int:
         table, choice = select(table, ctx["references"])
 
         def fly_candidates(pairs):
-            return confirm_flights.twins([(registry.load_torch(f"models:/{r['name']}/{r['version']}"), r["name"], sp)
-                                          for r, sp in pairs])
+            uris = [f"models:/{r['name']}/{r['version']}" for r, _ in pairs]
+            modules = {u: registry.load_torch(u) for u in dict.fromkeys(uris)}  # each network loaded once
+            return confirm_flights.twins([(modules[u], r["name"], sp) for u, (r, sp) in zip(uris, pairs)])
 
         confirm(table, choice, ctx["confirm_references"], fly_candidates, args.confirm_top, spreads)
         ctx["table"], ctx["choice"] = table, choice
@@ -552,7 +553,7 @@ def main(argv: list[str] | None = None) -> int:
             chosen[g] = {**parse_registered_name(r["name"]), "network": f"{r['name']}/{r['version']}"}
             sources[g] = [{**parse_registered_name(table.loc[i, "name"]), "label": table.loc[i, "label"],
                            "network": f"{table.loc[i, 'name']}/{table.loc[i, 'version']}"}
-                          for i in vip_twin_sources(choice[g], table)]
+                          for i in vip_twin_sources(choice[g])]
             print(f"[vip] {g}_mars → {r['label']} ({r['name']} v{r['version']})")
         report.parent.mkdir(parents=True, exist_ok=True)
         table.to_csv(report.with_name("pilot_features.csv"), index=False)

@@ -103,7 +103,7 @@ class SuggestionFollower:
         follow = trig & (n - self.start >= self.delay) & (accept_u < self.p)
         if not follow.any():
             return pilot, self.pilot_only
-        issued = np.clip(n - self.delay, 0, None) if self.lagged else np.full(len(self.rows), n)
+        issued = np.clip(n - self.delay, 0, None) if self.lagged else n
         suggestion = assistant_history[self.rows, issued] + noise
         d = np.where(follow, suggestion, pilot)
         actor = np.where(follow, ACTOR_ASSISTANT, ACTOR_PILOT).astype(np.int8)
