@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from vip.sim.engine import TrialParams
 from vip.sim.physics import PhysicsParams
-from vip.sim.trigger import GateParams
+from vip.sim.trigger import GateParams, SuggestionFollower
 
 
 class ConfigError(ValueError):
@@ -103,7 +103,7 @@ def trial_params(section: Mapping) -> TrialParams:
     _check(0 <= t.reaction_delay_jitter_s <= t.reaction_delay_s, "trial.reaction_delay_jitter_s",
            t.reaction_delay_jitter_s, "a jitter in [0, reaction_delay_s] s")
     _check(t.execution_noise >= 0, "trial.execution_noise", t.execution_noise, "a half-width ≥ 0")
-    _check(t.follow in ("lagged", "onset"), "trial.follow", t.follow, "lagged or onset")
+    _check(t.follow in SuggestionFollower.FOLLOW, "trial.follow", t.follow, " or ".join(SuggestionFollower.FOLLOW))
     return t
 
 

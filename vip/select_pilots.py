@@ -551,7 +551,7 @@ def main(argv: list[str] | None = None) -> int:
             mv = registry.resolve(f"models:/{r['name']}/{r['version']}")
             point_role(f"vip-twin-{g}-mars", f"{g}_mars", mv, choice[g].get("spread", 1.0))
             chosen[g] = {**parse_registered_name(r["name"]), "network": f"{r['name']}/{r['version']}"}
-            sources[g] = [{**parse_registered_name(table.loc[i, "name"]), "label": table.loc[i, "label"],
+            sources[g] = [{**parse_registered_name(table.loc[i, "name"]),
                            "network": f"{table.loc[i, 'name']}/{table.loc[i, 'version']}"}
                           for i in vip_twin_sources(choice[g])]
             print(f"[vip] {g}_mars → {r['label']} ({r['name']} v{r['version']})")
@@ -565,8 +565,10 @@ def main(argv: list[str] | None = None) -> int:
     common = [f"profile={args.profile}", f"physics={args.physics}", *args.override]
     if "twins" in stages:
         for g in GROUPS:
-            people, _ = synthetic_people("vip", g, args.population_seed, args.people_per_group)
-            ref = confirm_flights.people([people])[0].mean()
+            people, ids = synthetic_people("vip", g, args.population_seed, args.people_per_group)
+            per_person = confirm_flights.people([people])[0]
+            people_ids[("vip", g)] = (per_person, ", ".join(ids))  # the fidelity stage reuses this flight
+            ref = per_person.mean()
 
             def fit_and_fly(src, g=g, ref=ref):
                 out = train(model_overrides(src, "vip", SUBSET_OF_GROUP[g])
@@ -606,7 +608,7 @@ def main(argv: list[str] | None = None) -> int:
         solo = confirm_flights.twins([(registry.load_torch(f"models:/vip-twin-{g}-{src}@{g}_{src}"), f"{g}_{src}",
                                        float(mv.tags.get("spread", 1.0))) for (src, g), mv in twins.items()])
         vip_people = {g: synthetic_people("vip", g, args.population_seed, args.people_per_group)
-                      for src, g in twins if src == "vip"}
+                      for src, g in twins if src == "vip" and ("vip", g) not in people_ids}
         people_ids.update({("vip", g): (per_person, ", ".join(vip_people[g][1])) for g, per_person in
                            zip(vip_people, confirm_flights.people([p for p, _ in vip_people.values()]))})
         for ((src, g), mv), feats in zip(twins.items(), solo):
