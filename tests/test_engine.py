@@ -218,3 +218,32 @@ def test_a_pilot_object_cannot_also_be_an_assistant():
         simulate_cells(P, TrialParams(n_trials=1, duration_s=0.1), q, [None, q])
     with pytest.raises(ValueError, match="2 pilots for 3 cells"):
         simulate_cells(P, TrialParams(n_trials=1, duration_s=0.1), [q, q], [None, None, None])
+
+
+@pytest.mark.parametrize("follow,tau_s", [("lagged", 0.4), ("lagged", 0.0), ("onset", 0.4), ("ref", 0.4),
+                                          ("ref", 0.0)])
+def test_executed_actions_rebuild_from_the_log_and_the_engine_draws(follow, tau_s):
+    """d, the actor and the trigger of every step follow from the logged pilot and assistant outputs
+    and the trial's engine draws through the rule (τ/dt non-integer by jitter, crashes mid-episode)."""
+    from vip.sim import physics
+    from vip.sim.engine import engine_draws, trial_generators
+    from vip.sim.trigger import GateParams, make_follower, triggered
+
+    trial = TrialParams(n_trials=3, duration_s=6, seed=3, follow=follow, reaction_delay_s=tau_s,
+                        reaction_delay_jitter_s=min(0.05, tau_s))
+    pilot = PDPilot(kp=0.25, kd=0.02, delay_s=0.4, noise_sd=0.3)  # crashes now and then
+    log = simulate(P, trial, pilot, PDAssistant())
+    assert log.crash.sum() >= 2 and (log.crash & log.triggered).any()  # crashes mid-episode
+    N = log.n_steps
+    _, _, accept_u, noise, tau = engine_draws(P, trial, [trial_generators(3, i)["engine"] for i in range(3)], N)
+    f = make_follower(follow, 3, trial.acceptance_prob, P.dt_s, N, trial.ref_frame_rate_hz, trial.pilot_noise)
+    assert np.array_equal(log.triggered, np.stack([triggered(log.theta_rad[:, n], None, GateParams())
+                                                   for n in range(N)], axis=1))
+    for n in range(N):
+        d, actor = f.execute(n, log.triggered[:, n], log.pilot_action[:, n], log.assistant_action,
+                             accept_u[:, n], noise[:, n], tau[:, n])
+        assert np.array_equal(physics.clip_unit(d), log.d[:, n]), n
+        assert np.array_equal(actor, log.actor[:, n]), n
+        if log.crash[:, n].any():
+            f.end_episode(np.flatnonzero(log.crash[:, n]))
+    assert (log.actor == 3).any() and (log.actor == 1).any()

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from vip.sim.trigger import ACTOR_ASSISTANT, ACTOR_PILOT, GateParams, SuggestionFollower, triggered
+from vip.sim.trigger import (ACTOR_ASSISTANT, ACTOR_PILOT, GateParams, RefFollower, SuggestionFollower,
+                             make_follower, triggered)
 
 
 def test_gate_with_and_without_predictor():
@@ -68,3 +69,70 @@ def test_onset_follow_waits_the_delay_once_then_executes_the_current_suggestion(
     assert all(d == 0.1 for d, _ in out[:5])
     with pytest.raises(ValueError, match="follow='late'"):
         SuggestionFollower(1, 0.8, 0.005, "late")
+
+
+def run_ref(trig, accept_u, tau_s, frame_rate_hz=100.0, noise=0.0, p=0.8, pilot_noise=True, crash_at=()):
+    """One trial of the ref rule: pilot always 0.1, assistant output = step index."""
+    n_steps = len(trig)
+    f = RefFollower(1, p, frame_rate_hz, n_steps, pilot_noise)
+    hist = np.arange(n_steps, dtype=float)[None, :]
+    out = []
+    for n in range(n_steps):
+        d, actor = f.execute(n, np.array([trig[n]]), np.array([0.1]), hist, np.array([accept_u[n]]),
+                             np.array([noise]), np.array([tau_s]))
+        out.append((round(float(d[0]), 12), int(actor[0])))
+        if n in crash_at:
+            f.end_episode(np.array([0]))
+    return out, f
+
+
+def test_ref_first_trigger_after_the_delay_executes_the_current_suggestion_and_sets_t_ref():
+    # 100 frames/s: t_n = n·10 ms. τ = 0.03 s; t_ref starts at 0, so at n = 5 (t = 0.05) the pilot has
+    # already "reacted": the queue is empty → t_ref = 0.05 and the current suggestion a_5 is executed.
+    out, f = run_ref([False] * 5 + [True] * 4, accept_u=[0.0] * 9, tau_s=0.03)
+    assert out[5] == (5.0, ACTOR_ASSISTANT)
+    assert f.t_ref_s[0] == pytest.approx(0.05)
+    # n = 6, 7 (t − t_ref = 0.01, 0.02 < τ): still reacting, a_6 and a_7 queued, the pilot acts.
+    assert out[6] == (0.1, ACTOR_PILOT) and out[7] == (0.1, ACTOR_PILOT)
+    # n = 8 (t − t_ref = 0.03 ≥ τ), accepted, |Q| = 2: the head a_6 is dropped, a_7 executed.
+    assert out[8] == (7.0, ACTOR_ASSISTANT)
+    assert f.tail[0] - f.head[0] == 0
+
+
+def test_ref_queue_drains_two_per_accepted_step_and_one_left_gives_the_current_suggestion():
+    # τ = 0.045 s at 100 frames/s; t_ref = 0.0 at first; trigger from n = 0, which is still reacting
+    # (0 − 0 < τ): a_0..a_4 queued (t = 0 … 0.04). n = 5: accepted, |Q| = 5 → drop a_0, execute a_1;
+    # n = 6: drop a_2, execute a_3; n = 7: |Q| = 1 → drop a_4, execute a_7 (t_ref unchanged);
+    # n = 8: Q empty → t_ref = 0.08, execute a_8; n = 9: reacting again.
+    out, f = run_ref([True] * 10, accept_u=[0.0] * 10, tau_s=0.045)
+    assert [a for _, a in out[:5]] == [ACTOR_PILOT] * 5
+    assert [d for d, _ in out[5:9]] == [1.0, 3.0, 7.0, 8.0]
+    assert out[9] == (0.1, ACTOR_PILOT)
+    assert f.t_ref_s[0] == pytest.approx(0.08)
+
+
+def test_ref_rejected_steps_and_pilot_noise():
+    out, _ = run_ref([False, True, True], accept_u=[0.0, 0.95, 0.5], tau_s=0.0, noise=0.02)
+    assert out[0] == (0.12, ACTOR_PILOT)  # not triggered: pilot + noise (REF's noise on the pilot)
+    assert out[1] == (0.12, ACTOR_PILOT)  # reacted but u ≥ p: pilot + noise, nothing queued
+    assert out[2] == (2.02, ACTOR_ASSISTANT)  # accepted, Q empty: a_2 + noise
+    quiet, _ = run_ref([False, True], accept_u=[0.0, 0.95], tau_s=0.0, noise=0.02, pilot_noise=False)
+    assert quiet[0] == (0.1, ACTOR_PILOT) and quiet[1] == (0.1, ACTOR_PILOT)
+
+
+def test_ref_keeps_queue_and_t_ref_across_episodes_and_crashes_and_drops_the_crash_tick():
+    # Reacting at n = 0, 1 (a_0, a_1 queued); not triggered at n = 2 (a crash frame: its tick is
+    # discarded, so n = 3 has t = 0.02, not 0.03); at n = 3 (t − t_ref = 0.02 ≥ τ) the stale queue
+    # from before the crash is drained: drop a_0, execute a_1.
+    out, f = run_ref([True, True, False, True], accept_u=[0.0] * 4, tau_s=0.015, crash_at=(2,))
+    assert [a for _, a in out[:3]] == [ACTOR_PILOT] * 3
+    assert out[3] == (1.0, ACTOR_ASSISTANT)
+    assert f.frames[0] == 3
+
+
+def test_make_follower_names_every_rule():
+    with pytest.raises(ValueError, match="lagged, onset, ref"):
+        make_follower("bogus", 1, 0.8, 0.005, 10, 60.0, None)
+    assert make_follower("ref", 1, 0.8, 0.005, 10, 60.0, None).pilot_noise is True
+    assert make_follower("lagged", 1, 0.8, 0.005, 10, 60.0, None).pilot_noise is False
+    assert make_follower("onset", 1, 0.8, 0.005, 10, 60.0, True).pilot_noise is True

@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from vip.sim.engine import TrialParams
 from vip.sim.physics import PhysicsParams
-from vip.sim.trigger import GateParams, SuggestionFollower
+from vip.sim.trigger import FOLLOW, GateParams
 
 
 class ConfigError(ValueError):
@@ -103,7 +103,10 @@ def trial_params(section: Mapping) -> TrialParams:
     _check(0 <= t.reaction_delay_jitter_s <= t.reaction_delay_s, "trial.reaction_delay_jitter_s",
            t.reaction_delay_jitter_s, "a jitter in [0, reaction_delay_s] s")
     _check(t.execution_noise >= 0, "trial.execution_noise", t.execution_noise, "a half-width ≥ 0")
-    _check(t.follow in SuggestionFollower.FOLLOW, "trial.follow", t.follow, " or ".join(SuggestionFollower.FOLLOW))
+    _check(t.follow in FOLLOW, "trial.follow", t.follow, f"one of {', '.join(FOLLOW)}")
+    _check(t.ref_frame_rate_hz > 0, "trial.ref_frame_rate_hz", t.ref_frame_rate_hz, "a frame rate > 0 frames/s")
+    _check(t.pilot_noise is None or isinstance(t.pilot_noise, bool), "trial.pilot_noise", t.pilot_noise,
+           "null (on under follow=ref, off otherwise), true or false")
     return t
 
 

@@ -5,7 +5,12 @@ seed: 0                        # trial i of every cell of a pilot uses streams d
 first_trial: 0                 # index of the first trial (for extending a cell with more trials)
 acceptance_prob: 0.8           # P(the pilot executes the delayed suggestion) per step
 reaction_delay_s: 0.4          # τ = reaction_delay_s + U(−jitter, +jitter), drawn per suggestion episode
+                               # (follow=ref: on its frame clock, redrawn every step)
 reaction_delay_jitter_s: 0.05
 execution_noise: 0.05          # half-width of the uniform noise added to executed suggestions
 follow: lagged                 # lagged: each accepted step executes the suggestion issued τ earlier;
-                               # onset: τ delays only the episode's start, then the current suggestion
+                               # onset: τ delays only the episode's start, then the current suggestion;
+                               # ref: REF's queue state machine on a virtual frame clock (vip.sim.trigger)
+ref_frame_rate_hz: 60.0        # follow=ref: frames per second of REF's loop (its cap), one 5-ms step each
+pilot_noise: null              # execution noise on the pilot's own actions in assisted cells
+                               # (null: on under follow=ref, as REF does; off under lagged and onset)

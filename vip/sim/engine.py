@@ -24,7 +24,7 @@ import numpy as np
 from vip.policies.base import D, DESTAB, OMEGA, THETA, Policy
 from vip.sim import physics
 from vip.sim.log import TrialLog
-from vip.sim.trigger import ACTOR_PILOT, GateParams, SuggestionFollower, triggered
+from vip.sim.trigger import ACTOR_PILOT, GateParams, make_follower, triggered
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,8 @@ class TrialParams:
     reaction_delay_jitter_s: float = 0.05
     execution_noise: float = 0.05
     follow: str = "lagged"  # which suggestion a reacted pilot executes: see vip.sim.trigger
+    ref_frame_rate_hz: float = 60.0  # follow=ref: REF's frame clock (one physics step per frame)
+    pilot_noise: bool | None = None  # noise on the pilot's own actions in assisted cells; None: on under ref
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,24 @@ def trial_generators(seed: int, trial_index: int) -> dict[str, np.random.Generat
         "assistant": np.random.default_rng(assistant),
         "crash_predictor": np.random.default_rng(crash),
     }
+
+
+def engine_draws(p: physics.PhysicsParams, trial: TrialParams, engines: Sequence[np.random.Generator], n_steps: int):
+    """The engine's own draws per trial, in a fixed order (independent of the cell's policies):
+    initial θ (rad), a pool of reset θ, and per step u (acceptance), ε (execution noise) and τ (s)."""
+    R, N = len(engines), n_steps
+    n_pool = N // 10 + 10
+    theta0, reset_pool = np.empty(R), np.empty((R, n_pool))
+    accept_u, noise, tau = np.empty((R, N)), np.empty((R, N)), np.empty((R, N))
+    for i, e in enumerate(engines):
+        theta0[i] = physics.draw_reset_theta(p, e)
+        reset_pool[i] = physics.draw_reset_theta(p, e, size=n_pool)
+        accept_u[i] = e.uniform(size=N)
+        noise[i] = e.uniform(-trial.execution_noise, trial.execution_noise, size=N)
+        tau[i] = trial.reaction_delay_s + e.uniform(
+            -trial.reaction_delay_jitter_s, trial.reaction_delay_jitter_s, size=N
+        )
+    return theta0, reset_pool, accept_u, noise, tau
 
 
 class _Schedule:
@@ -124,22 +144,8 @@ def simulate_cells(
     all_rows = np.arange(R)
     gens = [trial_generators(trial.seed, trial.first_trial + r % B) for r in range(R)]
 
-    # Engine draws, in a fixed order per trial (independent of the cell's policies).
-    n_pool = N // 10 + 10
-    theta0 = np.empty(R)
-    reset_pool = np.empty((R, n_pool))
-    accept_u = np.empty((R, N))
-    noise = np.empty((R, N))
-    tau = np.empty((R, N))
-    for i, g in enumerate(gens):
-        e = g["engine"]
-        theta0[i] = physics.draw_reset_theta(p, e)
-        reset_pool[i] = physics.draw_reset_theta(p, e, size=n_pool)
-        accept_u[i] = e.uniform(size=N)
-        noise[i] = e.uniform(-trial.execution_noise, trial.execution_noise, size=N)
-        tau[i] = trial.reaction_delay_s + e.uniform(
-            -trial.reaction_delay_jitter_s, trial.reaction_delay_jitter_s, size=N
-        )
+    theta0, reset_pool, accept_u, noise, tau = engine_draws(p, trial, [g["engine"] for g in gens], N)
+    n_pool = reset_pool.shape[1]
     n_resets = np.zeros(R, dtype=np.int64)
 
     pilot_users = _Served.of("pilot", pilots, B, p.dt_s)
@@ -165,7 +171,8 @@ def simulate_cells(
     prob = np.full(R, np.nan)
     alarm = np.zeros(R, dtype=bool)
     assist_hist = np.zeros((R, N)) if helpers else None
-    follower = SuggestionFollower(R, trial.acceptance_prob, p.dt_s, trial.follow)
+    follower = make_follower(trial.follow, R, trial.acceptance_prob, p.dt_s, N, trial.ref_frame_rate_hz,
+                             trial.pilot_noise)
     pilot_only = np.full(R, ACTOR_PILOT, dtype=np.int8)
     mixed = bool(helpers) and bool(solo.any())
     gate = crash_gate.gate if crash_gate is not None else GateParams()
@@ -202,7 +209,7 @@ def simulate_cells(
             assist_hist[:, n] = assist_out
             d, actor = follower.execute(n, trig, pilot_out, assist_hist, accept_u[:, n], noise[:, n], tau[:, n])
             d = physics.clip_unit(d)
-            if mixed and actor is not pilot_only:  # solo cells: the pilot's own action, always
+            if mixed and (actor is not pilot_only or follower.pilot_noise):  # solo cells: the pilot's own action
                 d = np.where(solo, pilot_out, d)
                 actor = np.where(solo, ACTOR_PILOT, actor).astype(np.int8)
         else:
