@@ -186,7 +186,7 @@ def test_each_assistant_sees_only_its_own_rows_by_global_index():
 def test_shared_policy_objects_serve_all_their_cells_in_one_call_per_update():
     """Cells of two pilots and two assistants: each object is called once per update for all the
     rows of its cells, and every cell's log is the one it gets alone."""
-    trial = TrialParams(n_trials=2, duration_s=5, seed=4)
+    trial = TrialParams(n_trials=2, duration_s=5, seed=4, assistant_evaluate="always")
     pd_pilot, human = PILOTS["pd"](), PILOTS["human"]()
     helper, stiff = RowsRecorder(), RowsRecorder(kp=0.6, kd=0.05, sample_rate_hz=100.0)
     calls = {id(helper): 0, id(stiff): 0}
@@ -247,3 +247,53 @@ def test_executed_actions_rebuild_from_the_log_and_the_engine_draws(follow, tau_
         if log.crash[:, n].any():
             f.end_episode(np.flatnonzero(log.crash[:, n]))
     assert (log.actor == 3).any() and (log.actor == 1).any()
+
+
+@pytest.mark.parametrize("follow", ["lagged", "onset", "ref"])
+def test_gated_assistants_execute_exactly_what_full_evaluation_executes(follow):
+    """Work not done is invisible: every column but assistant_action is identical, and
+    assistant_action is NaN exactly where the assistant was not evaluated."""
+    pilot = lambda: PDPilot(kp=0.25, kd=0.02, delay_s=0.4, noise_sd=0.3)  # noqa: E731  crashes now and then
+    assistants = [PDAssistant(), None, PDAssistant(kp=0.6, kd=0.05, sample_rate_hz=200.0)]
+    logs = {}
+    for mode in ("gated", "always"):
+        trial = TrialParams(n_trials=3, duration_s=8, seed=2, follow=follow, assistant_evaluate=mode)
+        logs[mode] = simulate_cells(P, trial, pilot(), [PDAssistant(), None, PDAssistant(kp=0.6, kd=0.05,
+                                                                                        sample_rate_hz=200.0)])
+    for g, a in zip(logs["gated"], logs["always"]):
+        for f in dataclasses.fields(TrialLog):
+            x, y = getattr(g, f.name), getattr(a, f.name)
+            if f.name == "assistant_action":
+                seen = ~np.isnan(x)
+                assert np.array_equal(x[seen], y[seen])
+                assert seen[g.triggered].all() or np.isnan(y).all()
+            elif isinstance(x, np.ndarray):
+                assert np.array_equal(x, y, equal_nan=True), f.name
+    helped = logs["gated"][0]
+    assert helped.crash.any() and helped.triggered.any()
+    assert np.isnan(helped.assistant_action).mean() > 0.1  # updates skipped
+    assert len(assistants) == 3
+
+
+class CountingPD(PDAssistant):
+    def __init__(self):
+        super().__init__()
+        self.rows_evaluated = 0
+
+    def act(self, window, rows):
+        self.rows_evaluated += len(rows)
+        return super().act(window, rows)
+
+
+def test_gated_assistant_is_called_on_fewer_rows_and_impure_ones_always():
+    counts = {}
+    for mode in ("gated", "always"):
+        a = CountingPD()
+        simulate(P, TrialParams(n_trials=4, duration_s=5, seed=0, assistant_evaluate=mode), PDPilot(), a)
+        counts[mode] = a.rows_evaluated
+    assert counts["always"] == 4 * 250  # 50 Hz × 5 s × 4 trials
+    assert 0 < counts["gated"] < counts["always"]
+    impure = CountingPD()
+    impure.pure = False
+    simulate(P, TrialParams(n_trials=4, duration_s=5, seed=0), PDPilot(), impure)
+    assert impure.rows_evaluated == counts["always"]

@@ -105,6 +105,8 @@ def trial_params(section: Mapping) -> TrialParams:
     _check(t.execution_noise >= 0, "trial.execution_noise", t.execution_noise, "a half-width ≥ 0")
     _check(t.follow in FOLLOW, "trial.follow", t.follow, f"one of {', '.join(FOLLOW)}")
     _check(t.ref_frame_rate_hz > 0, "trial.ref_frame_rate_hz", t.ref_frame_rate_hz, "a frame rate > 0 frames/s")
+    _check(t.assistant_evaluate in ("gated", "always"), "trial.assistant_evaluate", t.assistant_evaluate,
+           "'gated' or 'always'")
     _check(t.pilot_noise is None or isinstance(t.pilot_noise, bool), "trial.pilot_noise", t.pilot_noise,
            "null (on under follow=ref, off otherwise), true or false")
     return t

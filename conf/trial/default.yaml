@@ -14,3 +14,5 @@ follow: lagged                 # lagged: each accepted step executes the suggest
 ref_frame_rate_hz: 60.0        # follow=ref: frames per second of REF's loop (its cap), one 5-ms step each
 pilot_noise: null              # execution noise on the pilot's own actions in assisted cells
                                # (null: on under follow=ref, as REF does; off under lagged and onset)
+assistant_evaluate: gated      # gated: a pure assistant (a network's mean, RL, PD) is evaluated only where its
+                               # suggestion can be executed (NaN in the log elsewhere); always: every update

@@ -34,6 +34,8 @@ class PDPilot(StatelessPolicy):
 
 
 class PDAssistant(StatelessPolicy):
+    pure = True
+
     def __init__(self, kp: float = 0.3, kd: float = 0.12, sample_rate_hz: float = 50.0, name: str = "pd"):
         self.kp, self.kd = kp, kd
         self.sample_rate_hz = sample_rate_hz

@@ -63,6 +63,7 @@ class StatelessPolicy:
     """Base for policies without per-trial state (networks, analytic controllers)."""
 
     name = "policy"
+    pure = False  # True: the output depends on the window only (no generator): the engine may skip rows
     sample_rate_hz = 50.0
     window_s = 0.0
     future_s = 0.0

@@ -56,6 +56,11 @@ class DLPolicy:
         if not self.spread >= 0:
             raise ValueError(f"{name}: spread={spread!r}: expected a number ≥ 0")
 
+    @property
+    def pure(self) -> bool:
+        """A mean-suggesting network depends on its window only; a sampling twin does not."""
+        return not self.stochastic
+
     def reset(self, n_trials: int, rngs: list[np.random.Generator]) -> None:
         self.n_trials = n_trials
         self.rngs = rngs

@@ -97,6 +97,8 @@ def observation(theta_rad: np.ndarray, omega_rad_s: np.ndarray) -> np.ndarray:
 class RLAssistant(StatelessPolicy):
     """An SB3 model as a Policy: window of one 50-Hz sample (the current state) → deflection."""
 
+    pure = True  # the deterministic action
+
     def __init__(self, actor: SB3Actor, name: str = "rl", sample_rate_hz: float = 50.0):
         self.actor = actor
         self.name = name

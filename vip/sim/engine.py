@@ -13,6 +13,16 @@ a pilot through one pilot call, every cell of an assistant through one assistant
 makes a grid fast. Each cell's log is the one `simulate` gives for that cell alone: exactly for
 numpy policies; a torch network may differ in the last float32 bit between batch sizes (~1e-7),
 which the dynamics then carry on.
+
+Work not done: an assistant's suggestion a_m can only be executed if step m is triggered — under
+lagged a_{n−δ} is used at n only when n − δ ≥ s, the start of the running episode, so step n − δ
+is itself triggered; under onset a_n is used at triggered n; under ref a_n is queued or executed
+only at triggered n. A *pure* assistant (`policy.pure`: its output depends on its window only, no
+generator, no state) is therefore evaluated, with `trial.assistant_evaluate: gated` (default), only
+for the rows triggered at some step of its update interval, on the window of its update step
+(which the buffer still holds; a row that crashes before it was needed is evaluated before the
+reset overwrites its window). Every executed deflection is the one full evaluation gives; the
+log's assistant_action is NaN where the assistant was not evaluated (`always` evaluates all rows).
 """
 from __future__ import annotations
 
@@ -42,6 +52,7 @@ class TrialParams:
     follow: str = "lagged"  # which suggestion a reacted pilot executes: see vip.sim.trigger
     ref_frame_rate_hz: float = 60.0  # follow=ref: REF's frame clock (one physics step per frame)
     pilot_noise: bool | None = None  # noise on the pilot's own actions in assisted cells; None: on under ref
+    assistant_evaluate: str = "gated"  # "gated": a pure assistant only where its suggestion can be used; "always"
 
 
 @dataclass(frozen=True)
@@ -150,6 +161,8 @@ def simulate_cells(
 
     pilot_users = _Served.of("pilot", pilots, B, p.dt_s)
     helpers = _Served.of("assistant", assistants, B, p.dt_s)
+    for u in helpers:
+        u.lazy = trial.assistant_evaluate == "gated" and bool(getattr(u.policy, "pure", False))
     served = pilot_users + helpers
     if crash_gate is not None:
         gate_user = _Served("crash_predictor", crash_gate.predictor, all_rows, R, p.dt_s)
@@ -185,13 +198,27 @@ def simulate_cells(
             return buf[sel, idx, :]
         return buf[sel[:, None], idx[None, :], :]
 
+    lazy = [u for u in helpers if u.lazy]
+
+    def evaluate_held(u: _Served, need: np.ndarray) -> None:
+        """The output a lazy assistant would have given at its last update, for rows `need` (a mask
+        over u.rows): the window as it was at that update step, which the buffer still holds."""
+        rows = u.rows[need]
+        assist_out[rows] = physics.clip_unit(u.policy.act(window(u.schedule, u.updated_at, rows), rows))
+        u.fresh[need] = True
+
     for n in range(N):
         for u in pilot_users:
             if n % u.schedule.every == 0:
                 pilot_out[u.sel] = physics.clip_unit(u.policy.act(window(u.schedule, n, u.sel), u.rows))
         for u in helpers:
             if n % u.schedule.every == 0:
-                assist_out[u.sel] = physics.clip_unit(u.policy.act(window(u.schedule, n, u.sel), u.rows))
+                u.updated_at = n
+                if u.lazy:  # evaluated below, on the rows whose suggestion can be used
+                    u.fresh[:] = False
+                    assist_out[u.sel] = np.nan
+                else:
+                    assist_out[u.sel] = physics.clip_unit(u.policy.act(window(u.schedule, n, u.sel), u.rows))
         if crash_gate is not None and n % gate_user.schedule.every == 0:
             if gated:
                 ab = np.abs(theta)
@@ -206,6 +233,10 @@ def simulate_cells(
         trig = triggered(theta, alarm if crash_gate is not None else None, gate)
 
         if helpers:
+            for u in lazy:
+                need = trig[u.rows] & ~u.fresh
+                if need.any():
+                    evaluate_held(u, need)
             assist_hist[:, n] = assist_out
             d, actor = follower.execute(n, trig, pilot_out, assist_hist, accept_u[:, n], noise[:, n], tau[:, n])
             d = physics.clip_unit(d)
@@ -224,6 +255,10 @@ def simulate_cells(
         buf[:, pad + n + 1, DESTAB] = destab
         if crashed.any():
             c = np.flatnonzero(crashed)
+            for u in lazy:  # the held output must come from the pre-crash window, as when evaluated eagerly
+                need = crashed[u.rows] & ~u.fresh
+                if need.any() and n + 1 < N and (n + 1) % u.schedule.every != 0:
+                    evaluate_held(u, need)
             log.crash[c, n] = True
             theta[c] = reset_pool[c, n_resets[c] % n_pool]
             n_resets[c] += 1
@@ -246,6 +281,9 @@ class _Served:
 
     def __init__(self, role: str, policy: Policy, rows: np.ndarray, n_rows: int, dt_s: float):
         self.role, self.policy, self.rows = role, policy, rows
+        self.updated_at = 0  # step of the last update
+        self.lazy = False  # assistants: evaluated only on the rows that need the output
+        self.fresh = np.zeros(rows.size, dtype=bool)  # lazy: rows evaluated since the last update
         self.schedule = _Schedule(policy, dt_s)
         contiguous = rows.size and rows[-1] - rows[0] + 1 == rows.size
         self.sel = slice(int(rows[0]), int(rows[-1]) + 1) if contiguous else rows  # fast path: a slice
