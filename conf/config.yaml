@@ -6,6 +6,7 @@
 defaults:
   - physics: pyvip
   - trial: default
+  - response: null             # conf/response/*.yaml: a pilot-response rule preset (sensitivity sweeps)
   - pilot: pd
   - assistant: none
   - crash_predictor: none

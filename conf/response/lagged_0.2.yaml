@@ -1,0 +1,5 @@
+# @package trial
+# Physics-time rule: every accepted step executes the suggestion issued τ = 0.2 ± 0.05 s earlier
+follow: lagged
+reaction_delay_s: 0.2
+reaction_delay_jitter_s: 0.05
