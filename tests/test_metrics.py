@@ -56,7 +56,7 @@ SIGN_CASES = [
     (+10, +5, 0.0, False, False, True),    # d = 0: never destab/anticip in the paper
     (+10, 0.0, +0.5, False, False, True),  # ω = 0
     (0.0, +5, +0.5, False, False, False),  # θ = 0
-    (0.0, 0.0, 0.0, False, False, False),  # REF's PyVIP flag would be 1 here; ours is 0
+    (0.0, 0.0, 0.0, False, False, False),  # REF's sign test alone gives 1 here (see below)
 ]
 
 
@@ -65,6 +65,40 @@ def test_deflection_classes_every_sign_combination(theta, omega, d, destab, anti
     assert bool(metrics.destabilizing(theta, omega, d)) is destab
     assert bool(metrics.anticipatory(theta, omega, d, "paper")) is antic_paper
     assert bool(metrics.anticipatory(theta, omega, d, "ref")) is antic_ref
+
+
+PYVIP = PhysicsParams()
+KICK_DEG_S = math.degrees(PYVIP.joystick_gain_rad_s2 * PYVIP.dt_s)  # ≈ 5.73 °/s per unit d
+
+
+def test_ref_destabilizing_is_evaluated_after_the_joystick_kick():
+    # ω = −2 °/s against θ, d = +0.5: the kick (+2.86 °/s) turns ω to +0.86 °/s, so REF flags the
+    # push that the paper (sign at the logged state) does not; the mirror image likewise.
+    theta, omega, d = np.array([10.0, -10.0, 10.0]), np.array([-2.0, 2.0, 4.0]), np.array([0.5, -0.5, -0.5])
+    assert list(metrics.destabilizing(theta, omega, d, "ref")) == [True, True, False]
+    assert list(metrics.destabilizing(theta, omega, d, "paper")) == [False, False, False]
+    assert 0.5 * KICK_DEG_S > 2.0
+    # the kick comes from the physics: half the gain, or half the step, no longer flips ω
+    for weak in (PhysicsParams(joystick_gain_rad_s2=10.0), PhysicsParams(dt_s=0.0025)):
+        assert list(metrics.destabilizing(theta, omega, d, "ref", weak)) == [False, False, False]
+
+
+def test_ref_destabilizing_sign_test_and_zero_input_drift():
+    # REF's test sign d = sign θ' = sign ω' has no d ≠ 0 clause: d = 0 at θ = ω = 0 counts unless
+    # the zero-input drift has moved θ' off 0 (REF's PyVIP: 0.01 rad, so never there).
+    zero = np.zeros(1)
+    assert metrics.destabilizing(zero, zero, zero, "ref")[0]
+    assert not metrics.destabilizing(zero, zero, zero, "ref", PhysicsParams(zero_input_drift_rad=0.01))[0]
+    assert not metrics.destabilizing(zero, zero, zero, "paper")[0]
+
+
+def test_per_trial_ref_pct_destab_uses_the_given_physics():
+    f = make_frame([10, -10, 10, 5], omega=[-2, 2, 4, 1], d=[0.5, -0.5, -0.5, 0.2])
+    assert one(f, "paper")["pct_destab"] == pytest.approx(25.0)  # only the last step
+    assert one(f, "ref")["pct_destab"] == pytest.approx(75.0)
+    weak = PhysicsParams(joystick_gain_rad_s2=10.0)
+    assert per_trial(f, "ref", weak).iloc[0]["pct_destab"] == pytest.approx(25.0)
+    assert per_trial(f, "paper", weak).iloc[0]["pct_destab"] == pytest.approx(25.0)
 
 
 def test_pct_destab_and_anticip_denominator_is_all_steps():

@@ -10,8 +10,9 @@ Exact definitions (paper defaults, `definitions="paper"`):
 * Denominator of every percentage: **all physics steps of the trial** (every step executes a
   deflection, d = 0 included). This equals REF's "all rows" except that our log has no reset rows,
   so the crash-frame/reset-row artefacts of REF do not enter any metric.
-* destabilizing step: d ≠ 0 and sign(d) = sign(θ) = sign(ω) (paper Fig. 2, cyan). Recomputed
-  from the θ, ω, d columns; it agrees with the engine's logged flag.
+* destabilizing step: d ≠ 0 and sign(d) = sign(θ) = sign(ω) at the logged state, i.e. before the
+  step's joystick effect (paper Fig. 2, cyan). Recomputed from the θ, ω, d columns; it agrees
+  with the engine's logged flag.
 * anticipatory step: d ≠ 0, ω ≠ 0, sign(θ) = sign(d) and sign(ω) ≠ sign(d) (paper Fig. 2, red:
   "position and deflection the same sign, velocity the opposite sign").
 * crashes: number of steps with `crash` True.
@@ -25,10 +26,23 @@ Exact definitions (paper defaults, `definitions="paper"`):
 * pct_triggered: share of steps where assistance was triggered; pct_assistant: share of steps
   whose executed deflection was the assistant's suggestion (actor == 3).
 
-REF variants (`definitions="ref"`, HITL-VIP analysis code): anticipatory = θ ≠ 0 and
-sign(ω) ≠ sign(d) (no θ–d condition, so ordinary corrections and d = 0 while ω ≠ 0 count);
-recovery threshold 0.2 rad = 11.459°, with the same transition rule as above (REF's
-``alone=True`` position-only episodes). Destabilizing and everything else are shared.
+REF variants (`definitions="ref"`, HITL-VIP's PyVIP flag and analysis code), which differ in
+three metrics:
+
+* destabilizing step: evaluated where PyVIP evaluates it, after the step's joystick effect
+  (`vip.sim.physics.apply_joystick` under the given physics): θ' = θ + sign(sin θ)·drift (sign
+  +1 at θ = 0) when d == 0 exactly, else θ' = θ (drift = `zero_input_drift_rad`: 0 in the pyvip
+  preset, 0.01 rad in REF's PyVIP); ω' = ω + joystick_gain_rad_s2·dt_s·d; flag
+  sign(d) = sign(θ') = sign(ω') with no d ≠ 0 clause, so d = 0 counts only if θ' = ω' = 0
+  (never with a drift > 0);
+* anticipatory step: θ ≠ 0 and sign(ω) ≠ sign(d) (no θ–d condition, so ordinary corrections and
+  d = 0 while ω ≠ 0 count);
+* recovery threshold 0.2 rad = 11.459°, with the same transition rule as above (REF's
+  ``alone=True`` position-only episodes).
+
+Everything else (crashes, moments, shares, the all-steps denominator) is the same in both.
+REF's own numbers also include its initial, reset and crash-frame rows
+(`vip.data.ref_trials` says how many and which).
 """
 from __future__ import annotations
 
@@ -41,6 +55,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from vip.sim.physics import PhysicsParams, apply_joystick
 from vip.sim.trigger import ACTOR_ASSISTANT
 
 METRICS = (
@@ -56,13 +71,14 @@ class Definitions:
     """Which variant of the deflection classes and of the recovery rule to use."""
 
     name: str
+    destabilizing: str  # "paper" (at the logged state) or "ref" (after the joystick effect)
     anticipatory: str  # "paper" or "ref"
     recovery_threshold_deg: float
 
 
 DEFINITIONS = {
-    "paper": Definitions("paper", "paper", 20.0),
-    "ref": Definitions("ref", "ref", math.degrees(0.2)),
+    "paper": Definitions("paper", "paper", "paper", 20.0),
+    "ref": Definitions("ref", "ref", "ref", math.degrees(0.2)),
 }
 
 
@@ -76,11 +92,19 @@ def resolve_definitions(definitions: str | Definitions) -> Definitions:
 
 
 # ---------------------------------------------------------------------------------------------
-# Deflection classes (elementwise, any units: only signs matter)
+# Deflection classes (elementwise; θ in degrees, ω in deg/s, d dimensionless)
 
-def destabilizing(theta, omega, d) -> np.ndarray:
-    """Paper: a non-zero deflection with the sign of both θ and ω (pushes further away)."""
+def destabilizing(theta, omega, d, definitions: str | Definitions = "paper",
+                  physics: PhysicsParams = PhysicsParams()) -> np.ndarray:
+    """Destabilizing deflection: paper = d ≠ 0 with the sign of both θ and ω (pushes further
+    away); REF = sign d = sign θ' = sign ω' after the step's drift and kick under `physics`
+    (module docstring). Only the REF variant uses `physics` or the units."""
+    defs = resolve_definitions(definitions)
     sd = np.sign(d)
+    if defs.destabilizing == "ref":
+        theta_rad, omega_rad_s = apply_joystick(physics, np.radians(theta), np.radians(omega),
+                                                np.asarray(d, float))
+        return (sd == np.sign(theta_rad)) & (sd == np.sign(omega_rad_s))
     return (sd != 0) & (sd == np.sign(theta)) & (sd == np.sign(omega))
 
 
@@ -123,12 +147,15 @@ def recovery_starts(theta_deg, same_trial_next, crash, reset_next, threshold_deg
     return beyond[:-1] & ~beyond[1:] & same_trial_next & ~crash[:-1] & ~reset_next
 
 
-def per_trial(frame: pd.DataFrame, definitions: str | Definitions = "paper") -> pd.DataFrame:
+def per_trial(frame: pd.DataFrame, definitions: str | Definitions = "paper",
+              physics: PhysicsParams = PhysicsParams()) -> pd.DataFrame:
     """Metrics of each trial of a per-step log, indexed by trial, columns `METRICS`.
 
     Units: angles in degrees, velocities in deg/s, percentages in % of the trial's physics steps
-    (see the module docstring for every definition). pct_triggered / pct_assistant are NaN if the
-    log has no `triggered` / `actor` column. Vectorised: group sums with numpy.bincount."""
+    (see the module docstring for every definition). `physics` is the preset the log was flown
+    under; only REF's destabilizing test reads it (its joystick gain, dt and zero-input drift).
+    pct_triggered / pct_assistant are NaN if the log has no `triggered` / `actor` column.
+    Vectorised: group sums with numpy.bincount."""
     defs = resolve_definitions(definitions)
     if len(frame) == 0:
         return pd.DataFrame(columns=list(METRICS), index=pd.Index([], name="trial"), dtype=float)
@@ -156,7 +183,7 @@ def per_trial(frame: pd.DataFrame, definitions: str | Definitions = "paper") -> 
     rec = recovery_starts(theta, ~new_trial[1:], crash, reset[1:], defs.recovery_threshold_deg)
     out = {
         "crashes": _group_sum(codes, G, crash.astype(float)),
-        "pct_destab": 100.0 * mean(destabilizing(theta, omega, d).astype(float)),
+        "pct_destab": 100.0 * mean(destabilizing(theta, omega, d, defs, physics).astype(float)),
         "pct_anticip": 100.0 * mean(anticipatory(theta, omega, d, defs).astype(float)),
         "mean_abs_theta_deg": mean(np.abs(theta)),
         "sd_theta_deg": pop_sd(theta),

@@ -16,21 +16,23 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from vip.metrics import Definitions, anticipatory, destabilizing  # noqa: E402
+from vip.sim.physics import PhysicsParams  # noqa: E402
 
 COLOURS = {"other": "0.6", "destabilizing": "c", "anticipatory": "r"}
 
 
 def phase_plot(frame: pd.DataFrame, path, title: str | None = None,
                definitions: str | Definitions = "paper", crash_angle_deg: float = 60.0,
-               max_other_points: int = 20000) -> Path:
+               max_other_points: int = 20000, physics: PhysicsParams = PhysicsParams()) -> Path:
     """Save a phase plot of every row of `frame` to `path` (PNG) and return the path.
 
+    The classes are those of `definitions` (REF's destabilizing test reads `physics`).
     `max_other_points` caps the grey points (evenly subsampled) to keep large logs fast; the
     coloured classes are always drawn in full. Dashed vertical lines mark ±crash_angle_deg."""
     theta = frame["theta_deg"].to_numpy(float)
     omega = frame["omega_deg_s"].to_numpy(float)
     d = frame["d"].to_numpy(float)
-    destab = destabilizing(theta, omega, d)
+    destab = destabilizing(theta, omega, d, definitions, physics)
     antic = anticipatory(theta, omega, d, definitions) & ~destab
     other = np.flatnonzero(~(destab | antic))
     if other.size > max_other_points:
