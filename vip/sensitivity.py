@@ -1,0 +1,149 @@
+"""How the digital-twins answer depends on the pilot-response rule (experiment=digital_twins_sensitivity).
+
+Input: the per-trial metrics of cell runs (`vip.report.per_trial_table`) with each run's trial
+parameters (`follow`, `reaction_delay_s`, `ref_frame_rate_hz`, `acceptance_prob`). A *rule* is one
+combination of them (`rule_label`); within a rule every assisted trial pairs with the solo trial of
+the same pilot and index (common random numbers), so a rule's crash difference is a paired
+difference over pilots × trials.
+
+The x-axis of the figure is the suggestion's delay in *pendulum* time: τ for the physics-time
+rules (lagged, onset), τ·rate·dt for ref (REF's wall-clock τ over a frame clock of `rate` frames
+per second, one dt = 5-ms step per frame). Acceptance variants are drawn against their
+acceptance probability in a panel of their own.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from vip import metrics
+
+RULE_COLUMNS = ("follow", "reaction_delay_s", "ref_frame_rate_hz", "acceptance_prob")
+PARAM_KEYS = {c: f"trial.{c}" for c in RULE_COLUMNS}  # MLflow params of a cell run
+
+
+def rule_label(follow: str, reaction_delay_s: float, ref_frame_rate_hz: float, acceptance_prob: float) -> str:
+    """A short, unique name of a pilot-response rule, e.g. 'lagged τ=0.4 s', 'ref 60 fps, p=0.5'."""
+    if float(reaction_delay_s) == 0.0 and follow in ("lagged", "onset"):
+        base = "immediate (τ=0)"
+    elif follow == "ref":
+        base = f"ref {float(ref_frame_rate_hz):g} fps"
+    else:
+        base = f"{follow} τ={float(reaction_delay_s):g} s"
+    return base if float(acceptance_prob) == 0.8 else f"{base}, p={float(acceptance_prob):g}"
+
+
+def pendulum_delay_s(follow: str, reaction_delay_s: float, ref_frame_rate_hz: float, dt_s: float = 0.005) -> float:
+    """The suggestion's delay in pendulum time (s): τ, or for ref τ·rate frames of dt each."""
+    if follow == "ref":
+        return float(reaction_delay_s) * float(ref_frame_rate_hz) * dt_s
+    return float(reaction_delay_s)
+
+
+def with_rules(trials: pd.DataFrame) -> pd.DataFrame:
+    """`trials` plus `rule` and `pendulum_delay_s` columns from its rule columns."""
+    t = trials.copy()
+    keys = [tuple(r) for r in t[list(RULE_COLUMNS)].itertuples(index=False)]
+    t["rule"] = [rule_label(*k) for k in keys]
+    t["pendulum_delay_s"] = [pendulum_delay_s(*k[:3]) for k in keys]
+    return t
+
+
+def crash_differences(trials: pd.DataFrame, metric: str = "crashes") -> pd.DataFrame:
+    """Per rule × assistant: mean paired (assisted − solo) `metric` per trial over all pilots' trials,
+    its 95 % t confidence interval, the bootstrap CI, the paired t-test p, and n (pairs).
+
+    Pairs are (pilot, trial index) within the rule; a rule without solo cells gives no rows."""
+    t = trials if "rule" in trials.columns else with_rules(trials)
+    rows = []
+    for rule, g in t.groupby("rule", sort=False):
+        key = ["pilot", "trial"]
+        solo = g[g["assistant"] == "none"].set_index(key)
+        for assistant, a in g[g["assistant"] != "none"].groupby("assistant", sort=False):
+            a = a.set_index(key)
+            common = a.index.intersection(solo.index)
+            if common.empty:
+                continue
+            diff = a.loc[common, metric].to_numpy(float) - solo.loc[common, metric].to_numpy(float)
+            st = metrics.paired_differences(a.loc[common, [metric]].reset_index(drop=True),
+                                            solo.loc[common, [metric]].reset_index(drop=True)).loc[metric]
+            n = diff.size
+            half = _t_half_width(diff)
+            first = a.iloc[0]
+            rows.append({"rule": rule, "follow": first["follow"], "pendulum_delay_s": first["pendulum_delay_s"],
+                         "acceptance_prob": first["acceptance_prob"], "assistant": assistant, "metric": metric,
+                         "mean_diff": float(diff.mean()), "ci95_low": float(diff.mean() - half),
+                         "ci95_high": float(diff.mean() + half), "boot_low": st["ci_low"], "boot_high": st["ci_high"],
+                         "t_p": st["t_p"], "n": n, "n_pilots": a.loc[common].index.get_level_values(0).nunique()})
+    return pd.DataFrame(rows)
+
+
+def _t_half_width(diff: np.ndarray, level: float = 0.95) -> float:
+    """Half-width of the t confidence interval of the mean (NaN for n < 2)."""
+    from scipy import stats
+
+    n = diff.size
+    if n < 2:
+        return float("nan")
+    sd = diff.std(ddof=1)
+    return float(stats.t.ppf(0.5 + level / 2, n - 1) * sd / math.sqrt(n))
+
+
+def panels(diffs: pd.DataFrame) -> dict[str, pd.DataFrame]:
+    """The figure's panels: lagged, onset (both with the τ = 0 rule), ref, and acceptance."""
+    d = diffs
+    default_p = d["acceptance_prob"] == 0.8
+    immediate = d["rule"].str.startswith("immediate") & default_p
+    varied = d.loc[~default_p, "rule"].str.split(",").str[0]  # the rule whose acceptance was varied
+    out = {
+        "lagged (physics time)": d[((d["follow"] == "lagged") & default_p) | immediate],
+        "onset (physics time)": d[((d["follow"] == "onset") & default_p) | immediate],
+        "ref (REF's frame clock)": d[(d["follow"] == "ref") & default_p],
+        "acceptance (default rule)": d[~default_p | d["rule"].isin(set(varied))],
+    }
+    return {k: v for k, v in out.items() if not v.empty}
+
+
+def figure(diffs: pd.DataFrame, path: Path, dpi: int = 200) -> Path | None:
+    """Crash difference (assisted − solo per trial, 95 % CI) against the delay in pendulum time,
+    one line per assistant, one panel per rule family; acceptance against p."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = panels(diffs)
+    if not groups:
+        return None
+    assistants = sorted(diffs["assistant"].unique())
+    colours = dict(zip(assistants, _palette(len(assistants))))
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 3.8), sharey=True, squeeze=False)
+    for ax, (title, g) in zip(axes[0], groups.items()):
+        x_col = "acceptance_prob" if title.startswith("acceptance") else "pendulum_delay_s"
+        for a in assistants:
+            s = g[g["assistant"] == a].sort_values(x_col)
+            if s.empty:
+                continue
+            x = s[x_col].to_numpy(float)
+            ax.errorbar(x, s["mean_diff"], yerr=[s["mean_diff"] - s["ci95_low"], s["ci95_high"] - s["mean_diff"]],
+                        marker="o", ms=3, capsize=2, lw=1.2, color=colours[a], label=a)
+        ax.axhline(0.0, color="0.4", lw=0.8, ls="--")
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("acceptance probability" if x_col == "acceptance_prob" else "suggestion delay in pendulum time (s)")
+    n = int(diffs["n"].max())
+    axes[0][0].set_ylabel(f"crashes per trial, assisted − solo\n(mean, 95 % CI, n = {n} paired trials)")
+    axes[0][-1].legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def _palette(n: int) -> list:
+    """Distinct colour-blind-safe colours (Okabe–Ito, then Tol's muted) for n series."""
+    base = ["#000000", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7",
+            "#332288", "#88CCEE", "#44AA99", "#117733", "#999933", "#DDCC77", "#882255", "#AA4499"]
+    return [base[i % len(base)] for i in range(n)]
