@@ -113,7 +113,8 @@ def test_a_sampling_twin_draws_from_each_trials_own_generator():
 
     all_rows = actions(np.arange(4), seed=1)
     assert np.array_equal(all_rows, actions(np.arange(4), seed=1))
-    assert np.array_equal(all_rows[:, [1, 3]], actions(np.array([1, 3]), seed=1))  # batch-independent
+    # batch-independent, up to the last float32 bit a batch size can change
+    assert np.allclose(all_rows[:, [1, 3]], actions(np.array([1, 3]), seed=1), atol=1e-6, rtol=0)
     assert not np.array_equal(all_rows, actions(np.arange(4), seed=2))
     assert all_rows.std(axis=0).min() > 0.01   # the same window gives different draws over time
     mean = actions(np.arange(4), seed=1, stochastic=False, steps=3)
@@ -370,3 +371,33 @@ def test_solo_flights_give_the_same_numbers_in_one_process_or_two():
     one = SoloFlights(physics, 2, 3.0, 7, n_jobs=1).twins(jobs)
     two = SoloFlights(physics, 2, 3.0, 7, n_jobs=2).twins(jobs)
     assert one == two and one[0] != one[1]
+
+
+def test_repeated_windows_run_once_and_give_each_row_its_own_result():
+    """Rows with equal windows (cells of one pilot before any suggestion) are evaluated once; a
+    sampling twin still draws for every row, so each trial's generator advances as if alone."""
+    m = lstm_50hz()
+    rng = np.random.default_rng(3)
+    distinct = np.concatenate([rng.normal(0, 0.2, (3, 11, 3)), np.zeros((3, 11, 1))], axis=2)
+    window = distinct[[0, 1, 0, 2, 1, 0]]
+    calls = []
+    m.register_forward_hook(lambda mod, inp, out: calls.append(inp[0].shape[0]))
+    pol = DLPolicy(m, "pilot")
+    out = pol.act(window, np.arange(6))
+    assert calls == [3]
+    alone = np.concatenate([pol.act(window[i:i + 1], np.array([i])) for i in range(6)])
+    assert np.allclose(out, alone, atol=1e-6, rtol=0)
+    assert out[0] == out[2] == out[5] and out[1] == out[4]
+
+    twin = build("mlp", window_s=0.2, sample_rate_hz=50.0, head="mixture", n_components=3).eval()
+    twin.fit_normalization([0.0, 0.0, 0.0], [0.2, 0.5, 0.3], 0.0, 0.3)
+    same_trial = lambda: [np.random.default_rng([7, r % 2]) for r in range(6)]  # noqa: E731  rows 0, 2, 4 share a trial
+    pol = DLPolicy(twin, "twin", stochastic=True)
+    pol.reset(6, same_trial())
+    both = np.stack([pol.act(window, np.arange(6)) for _ in range(20)])
+    ref = DLPolicy(twin, "twin", stochastic=True)
+    ref.reset(6, same_trial())
+    single = np.stack([np.concatenate([ref.act(window[i:i + 1], np.array([i])) for i in range(6)]) for _ in range(20)])
+    assert np.allclose(both, single, atol=1e-6, rtol=0)
+    assert np.array_equal(both[:, 0], both[:, 2])  # same trial, same window → the same draw and action
+    assert not np.array_equal(both[:, 0], both[:, 1])

@@ -81,3 +81,19 @@ class StatelessPolicy:
 
     def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
+
+
+def unique_rows(x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(indices of the distinct rows of x, inverse map) when some rows repeat, else None.
+
+    Cells of one pilot fly identical trials until a suggestion changes one of them (common random
+    numbers), so a network called for all of them often sees the same window many times; it
+    then runs once per distinct window. The result of a row equals its own evaluation up to the
+    last float32 bit that a batch size can change."""
+    flat = np.ascontiguousarray(x.reshape(x.shape[0], -1))
+    if flat.shape[0] < 2:
+        return None
+    _, first, inverse = np.unique(flat, axis=0, return_index=True, return_inverse=True)
+    if first.size == flat.shape[0]:
+        return None
+    return first, inverse.reshape(-1)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from vip.policies.base import D, OMEGA, THETA, StatelessPolicy, window_samples
+from vip.policies.base import D, OMEGA, THETA, StatelessPolicy, unique_rows, window_samples
 from vip.sim.physics import is_destabilizing
 
 TRAIN_COMMAND = "python -m vip.train model=crash/gru"
@@ -45,9 +45,13 @@ class GRUCrashPredictor(StatelessPolicy):
         return window_samples(self.window_s, self.sample_rate_hz, include_current=False)
 
     def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        x = torch.as_tensor(model_input(window), dtype=torch.float32)
+        x = np.ascontiguousarray(model_input(window), dtype=np.float32)
+        distinct = unique_rows(x)
+        if distinct is not None:
+            x = x[distinct[0]]
         with torch.inference_mode():  # ~15 % cheaper per call than no_grad at these batch sizes
-            return self.module(x).numpy().astype(np.float64)
+            p = self.module(torch.from_numpy(x)).numpy().astype(np.float64)
+        return p if distinct is None else p[distinct[1]]
 
 
 def train_command(uri_or_name: str) -> str:

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vip.policies.base import D, OMEGA, THETA, window_samples
+from vip.policies.base import D, OMEGA, THETA, unique_rows, window_samples
 
 INPUT_COLUMNS = (THETA, OMEGA, D)  # the order of vip.models.dl_common.FEATURES
 NOISE_BLOCK = 256  # updates of (u, z) drawn at once per trial
@@ -84,14 +84,21 @@ class DLPolicy:
 
     def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
         x = np.ascontiguousarray(window[:, :, INPUT_COLUMNS], dtype=np.float32)
+        uz = self._draw(np.asarray(rows)).astype(np.float32) if self.stochastic else None
+        key = x.reshape(len(x), -1) if uz is None else np.concatenate([x.reshape(len(x), -1), uz], axis=1)
+        distinct = unique_rows(key)  # every row's draws are taken above, so each generator advances as before
+        if distinct is not None:
+            x = x[distinct[0]]
+            uz = None if uz is None else uz[distinct[0]]
         xt = self._torch.from_numpy(x)
         with self._torch.inference_mode():
-            if self.stochastic:
-                uz = self._torch.from_numpy(self._draw(np.asarray(rows)).astype(np.float32))
-                y = self.module.sample(xt, uz[:, 0], uz[:, 1], self.spread)
+            if uz is not None:
+                u = self._torch.from_numpy(uz)
+                y = self.module.sample(xt, u[:, 0], u[:, 1], self.spread)
             else:
                 y = self.module(xt)
-        return y.numpy().astype(np.float64)
+        y = y.numpy().astype(np.float64)
+        return y if distinct is None else y[distinct[1]]
 
 
 def train_command_for(model: str) -> str:
