@@ -4,7 +4,9 @@ Runs `python -m vip.run -m experiment=<experiment> trial.n_trials=N` into a fres
 in a scratch directory (the registered models are read from the project's store through
 `tracking.registry_uri`, so train them first: make models pilots), then prints the sweep's wall
 time, the per-cell wall, and the share of time spent outside the simulation (process start-up,
-composing configs, model loading, logging): 1 − Σ simulate / (workers × wall).
+composing configs, model loading, logging): 1 − Σ simulate / (workers × wall), the networks'
+share (Σ of the pilot, assistant and crash-predictor `act` calls, `time_net_*_s`, over workers ×
+wall) and the floor: that Σ over the workers, the wall if everything but the networks were free.
 Cells simulated together (a cell group, `assistants=[...]`; tag `vip.cell_group`) share one wall:
 the group's first run start → last run end, divided by its cells, is each cell's wall; a cell
 run alone has its own run start → end. Σ simulate is the sum of the runs' `time_simulate_s`
@@ -42,16 +44,19 @@ def sweep(experiment: str, n_trials: int, workers: int, extra: list[str]) -> dic
             print(r.stderr[-3000:], file=sys.stderr)
             raise SystemExit(f"grid benchmark: the sweep failed (exit {r.returncode})")
         mlflow.set_tracking_uri(store)
-        runs = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
+        runs = mlflow.search_runs(search_all_experiments=True, filter_string="tags.`vip.kind` = 'cell'")
     group = runs["tags.vip.cell_group"] if "tags.vip.cell_group" in runs else runs["run_id"]
     runs = runs.assign(group=group.fillna(runs["run_id"]))
     by = runs.groupby("group")
     group_wall = (by["end_time"].max() - by["start_time"].min()).dt.total_seconds()
     per_cell = group_wall / by.size()  # one value per group (per cell run alone)
     sim = runs["metrics.time_simulate_s"].sum()
+    nets = {role: runs.get(f"metrics.time_net_{role}_s", 0.0).sum() for role in ("pilot", "assistant", "crash_predictor")}
+    net = sum(nets.values())
     return {"cells": len(runs), "groups": len(group_wall), "wall_s": wall,
             "cell_mean_s": group_wall.sum() / len(runs), "cell_max_s": per_cell.max(),
-            "simulate_s": sim, "outside_share": 1 - sim / (workers * wall)}
+            "simulate_s": sim, "outside_share": 1 - sim / (workers * wall),
+            "network_share": net / (workers * wall), "floor_s": net / workers, "nets": nets}
 
 
 def main() -> None:
@@ -63,10 +68,12 @@ def main() -> None:
     a = ap.parse_args()
     results = {n: sweep(a.experiment, n, a.workers, a.extra) for n in a.trials}
     print(f"{'trials':>6} {'cells':>6} {'groups':>6} {'wall s':>8} {'cell mean s':>11} {'cell max s':>10} "
-          f"{'simulate s':>10} {'outside sim':>11}")
+          f"{'simulate s':>10} {'outside sim':>11} {'networks':>9} {'floor s':>8}  network s (pilot / assistant / crash)")
     for n, r in results.items():
+        nets = " / ".join(f"{v:.1f}" for v in r["nets"].values())
         print(f"{n:>6} {r['cells']:>6} {r['groups']:>6} {r['wall_s']:>8.1f} {r['cell_mean_s']:>11.2f} "
-              f"{r['cell_max_s']:>10.2f} {r['simulate_s']:>10.1f} {r['outside_share']:>10.0%}")
+              f"{r['cell_max_s']:>10.2f} {r['simulate_s']:>10.1f} {r['outside_share']:>10.0%} "
+              f"{r['network_share']:>9.0%} {r['floor_s']:>8.1f}  {nets}")
     if len(results) >= 2:
         lo, hi = min(results), max(results)
         print(f"{hi}-trial grid / {lo}-trial grid wall: {results[hi]['wall_s'] / results[lo]['wall_s']:.2f}× "

@@ -106,8 +106,10 @@ def simulate_group(rcs: list[RunConfig]):
     gate = build_gate(first)
     _single_thread_torch()
     t1 = time.perf_counter()
-    logs = simulate_cells(first.physics, first.trial, pilots, assistants, gate)
-    return logs, {"time_build_s": t1 - t0, "time_simulate_s": time.perf_counter() - t1}
+    stats: dict = {}
+    logs = simulate_cells(first.physics, first.trial, pilots, assistants, gate, stats=stats)
+    return logs, {"time_build_s": t1 - t0, "time_simulate_s": time.perf_counter() - t1,
+                  **{f"time_{k}": v for k, v in stats.items() if k.endswith("_s")}}
 
 
 def cell_metrics(log):

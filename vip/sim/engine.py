@@ -26,6 +26,7 @@ log's assistant_action is NaN where the assistant was not evaluated (`always` ev
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, fields
 from typing import Sequence
 
@@ -123,6 +124,7 @@ def simulate_cells(
     pilot: Policy | Sequence[Policy],
     assistants: Sequence[Policy | None],
     crash_gate: CrashGate | None = None,
+    stats: dict | None = None,
 ) -> list[TrialLog]:
     """Run C cells together — cell c is pilot (or pilot[c]) × assistants[c] — one TrialLog per cell.
 
@@ -138,7 +140,8 @@ def simulate_cells(
     assistant is None never follows suggestions (its assistant output is logged as NaN).
 
     A pilot that maps rows to people (`vip.data.synthetic.population_pilot`) sees the cell-major
-    rows, so it belongs in single-cell calls."""
+    rows, so it belongs in single-cell calls. `stats`, if given, receives per role the seconds,
+    calls and rows of its `act` calls (profiling only: nothing simulated depends on a clock)."""
     assistants = list(assistants)
     C = len(assistants)
     if C == 0:
@@ -204,13 +207,13 @@ def simulate_cells(
         """The output a lazy assistant would have given at its last update, for rows `need` (a mask
         over u.rows): the window as it was at that update step, which the buffer still holds."""
         rows = u.rows[need]
-        assist_out[rows] = physics.clip_unit(u.policy.act(window(u.schedule, u.updated_at, rows), rows))
+        assist_out[rows] = physics.clip_unit(u.act(window(u.schedule, u.updated_at, rows), rows))
         u.fresh[need] = True
 
     for n in range(N):
         for u in pilot_users:
             if n % u.schedule.every == 0:
-                pilot_out[u.sel] = physics.clip_unit(u.policy.act(window(u.schedule, n, u.sel), u.rows))
+                pilot_out[u.sel] = physics.clip_unit(u.act(window(u.schedule, n, u.sel), u.rows))
         for u in helpers:
             if n % u.schedule.every == 0:
                 u.updated_at = n
@@ -218,17 +221,17 @@ def simulate_cells(
                     u.fresh[:] = False
                     assist_out[u.sel] = np.nan
                 else:
-                    assist_out[u.sel] = physics.clip_unit(u.policy.act(window(u.schedule, n, u.sel), u.rows))
+                    assist_out[u.sel] = physics.clip_unit(u.act(window(u.schedule, n, u.sel), u.rows))
         if crash_gate is not None and n % gate_user.schedule.every == 0:
             if gated:
                 ab = np.abs(theta)
                 sel = np.flatnonzero((ab > safe_rad) & (ab <= danger_rad))
                 prob = np.full(R, np.nan)
                 if sel.size:
-                    prob[sel] = crash_gate.predictor.act(window(gate_user.schedule, n, sel), sel)
+                    prob[sel] = gate_user.act(window(gate_user.schedule, n, sel), sel)
             else:
                 everyone = window(gate_user.schedule, n, slice(None))
-                prob = np.asarray(crash_gate.predictor.act(everyone, all_rows), float)
+                prob = np.asarray(gate_user.act(everyone, all_rows), float)
             alarm = prob > gate.threshold  # NaN (not evaluated) compares False
         trig = triggered(theta, alarm if crash_gate is not None else None, gate)
 
@@ -273,6 +276,12 @@ def simulate_cells(
                 mine = c[u.mask[c]]
                 if mine.size:
                     u.policy.on_crash(mine)
+    if stats is not None:  # where the time went (seconds of `act` calls per role): benchmarks read it
+        for role in ("pilot", "assistant", "crash_predictor"):
+            mine = [u for u in served if u.role == role]
+            stats[f"net_{role}_s"] = sum(u.seconds for u in mine)
+            stats[f"net_{role}_calls"] = sum(u.calls for u in mine)
+            stats[f"net_{role}_rows"] = sum(u.rows_evaluated for u in mine)
     return [_cell_log(log, slice(c * B, (c + 1) * B)) for c in range(C)]
 
 
@@ -284,11 +293,20 @@ class _Served:
         self.updated_at = 0  # step of the last update
         self.lazy = False  # assistants: evaluated only on the rows that need the output
         self.fresh = np.zeros(rows.size, dtype=bool)  # lazy: rows evaluated since the last update
+        self.seconds, self.calls, self.rows_evaluated = 0.0, 0, 0  # profiling, read by `stats`
         self.schedule = _Schedule(policy, dt_s)
         contiguous = rows.size and rows[-1] - rows[0] + 1 == rows.size
         self.sel = slice(int(rows[0]), int(rows[-1]) + 1) if contiguous else rows  # fast path: a slice
         self.mask = np.zeros(n_rows, dtype=bool)
         self.mask[rows] = True
+
+    def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        t = time.perf_counter()
+        out = self.policy.act(window, rows)
+        self.seconds += time.perf_counter() - t
+        self.calls += 1
+        self.rows_evaluated += len(rows)
+        return out
 
     @classmethod
     def of(cls, role: str, per_cell: list, B: int, dt_s: float) -> list["_Served"]:
