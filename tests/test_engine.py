@@ -41,12 +41,17 @@ def test_same_seed_same_log_and_different_seed_differs():
 
 
 def test_trial_i_pairs_across_cells_and_batch_sizes():
-    solo = simulate(P, TrialParams(n_trials=3, duration_s=2, seed=1), PDPilot())
-    helped = simulate(P, TrialParams(n_trials=3, duration_s=2, seed=1), PDPilot(), PDAssistant())
+    lagged = TrialParams(n_trials=3, duration_s=2, seed=1, follow="lagged")
+    solo = simulate(P, lagged, PDPilot())
+    helped = simulate(P, lagged, PDPilot(), PDAssistant())
     assert np.array_equal(solo.theta_rad[:, 0], helped.theta_rad[:, 0])
-    # before any trigger the two cells are step-for-step identical (same pilot noise)
-    first = np.argmax(helped.triggered[0]) if helped.triggered[0].any() else helped.n_steps
-    assert np.array_equal(solo.d[0, :first], helped.d[0, :first])
+    # before any suggestion is executed the two cells are step-for-step identical (same pilot noise)
+    first = np.argmax(helped.actor[0] == 3) if (helped.actor[0] == 3).any() else helped.n_steps
+    assert first > 10 and np.array_equal(solo.d[0, :first], helped.d[0, :first])
+    # under ref the assisted pilot's own actions carry REF's execution noise from the first step
+    ref = simulate(P, dataclasses.replace(lagged, follow="ref"), PDPilot(), PDAssistant())
+    gap = np.abs(ref.d[0, :10] - solo.d[0, :10])
+    assert np.array_equal(ref.theta_rad[:, 0], solo.theta_rad[:, 0]) and 0 < gap.max() <= 0.05
     # trial 2 of a 3-trial batch == trial 0 of a batch starting at trial 2
     alone = simulate(P, TrialParams(n_trials=1, duration_s=2, seed=1, first_trial=2), PDPilot())
     assert np.array_equal(alone.theta_rad[0], solo.theta_rad[2])

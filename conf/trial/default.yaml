@@ -8,9 +8,9 @@ reaction_delay_s: 0.4          # τ = reaction_delay_s + U(−jitter, +jitter), 
                                # (follow=ref: on its frame clock, redrawn every step)
 reaction_delay_jitter_s: 0.05
 execution_noise: 0.05          # half-width of the uniform noise added to executed suggestions
-follow: lagged                 # lagged: each accepted step executes the suggestion issued τ earlier;
-                               # onset: τ delays only the episode's start, then the current suggestion;
-                               # ref: REF's queue state machine on a virtual frame clock (vip.sim.trigger)
+follow: ref                    # ref: REF's queue state machine on a virtual frame clock (what the paper's
+                               # numbers come from); lagged: each accepted step executes the suggestion
+                               # issued τ earlier; onset: τ delays only the episode's start (vip.sim.trigger)
 ref_frame_rate_hz: 60.0        # follow=ref: frames per second of REF's loop (its cap), one 5-ms step each
 pilot_noise: null              # execution noise on the pilot's own actions in assisted cells
                                # (null: on under follow=ref, as REF does; off under lagged and onset)

@@ -50,7 +50,7 @@ class TrialParams:
     reaction_delay_s: float = 0.4
     reaction_delay_jitter_s: float = 0.05
     execution_noise: float = 0.05
-    follow: str = "lagged"  # which suggestion a reacted pilot executes: see vip.sim.trigger
+    follow: str = "ref"  # how the pilot executes suggestions: see vip.sim.trigger
     ref_frame_rate_hz: float = 60.0  # follow=ref: REF's frame clock (one physics step per frame)
     pilot_noise: bool | None = None  # noise on the pilot's own actions in assisted cells; None: on under ref
     assistant_evaluate: str = "gated"  # "gated": a pure assistant only where its suggestion can be used; "always"
