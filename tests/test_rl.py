@@ -131,6 +131,8 @@ def test_validate_names_the_field(store):
         rl.validate(train_cfg(store, "sac", "model.budget.quick.timesteps=0"))
     with pytest.raises(ConfigError, match=r"^data\.mars\.path=.* file not found"):
         rl.validate(train_cfg(store, "sac_bc", "data.mars.path=/nonexistent.csv"))
+    with pytest.raises(ConfigError, match=r"^model\.evaluate\.max_crashes=-1 is invalid"):
+        rl.validate(train_cfg(store, "ddpg", "model.evaluate.max_crashes=-1"))
 
 
 def test_rl_zoo_experiment_sweeps_the_five(store):
@@ -143,3 +145,94 @@ def test_rl_zoo_experiment_sweeps_the_five(store):
                           return_hydra_config=True)  # as the command line's preflight composes it
             validate_train(job)
             assert job.model.registered_name == f"vip-rl-{m[3:]}"
+
+
+@pytest.mark.parametrize("verdict, thresholds", [
+    ("pass", ["model.evaluate.max_crashes=1000", "model.evaluate.max_mean_abs_theta_deg=60"]),
+    ("fail", ["model.evaluate.max_crashes=0", "model.evaluate.max_mean_abs_theta_deg=0"]),
+])
+def test_solo_check_tags_the_run_and_the_registered_version(store, capsys, verdict, thresholds):
+    """The thresholds decide; training finishes either way and says which in log, run and version."""
+    from vip import registry
+    from vip.train import train
+
+    result = train(train_cfg(store, "ddpg", "force=true", *thresholds))
+    assert result["solo_check_pass"] == (1.0 if verdict == "pass" else 0.0)
+    line = [s for s in capsys.readouterr().out.splitlines() if "solo check" in s]
+    assert len(line) == 1
+    if verdict == "pass":
+        assert "solo check passed:" in line[0] and " ≤ 1000, mean |θ| " in line[0] and "° ≤ 60°" in line[0]
+    else:
+        assert "solo check FAILED:" in line[0] and "° > 0°" in line[0]
+    mv = MlflowClient().get_model_version_by_alias("vip-rl-ddpg", "quick")
+    assert str(mv.version) == str(int(result["registered_version"]))
+    assert mv.tags[registry.SOLO_CHECK_TAG] == verdict
+    run = MlflowClient().get_run(mv.run_id)
+    assert run.info.status == "FINISHED" and run.data.tags[registry.SOLO_CHECK_TAG] == verdict
+    assert run.data.metrics["solo_check_pass"] == result["solo_check_pass"]
+    assert registry.solo_check("models:/vip-rl-ddpg@quick") == verdict
+
+
+def test_solo_check_of_a_version_without_one_is_none(store):
+    from vip import registry
+
+    client = MlflowClient()
+    name = "vip-test-untagged"
+    client.create_registered_model(name)
+    with mlflow.start_run(experiment_id=tracking.prepare_store(
+            OmegaConf.to_container(train_cfg(store, "ddpg").tracking, resolve=True))) as run:
+        mlflow.log_text("x", "x.txt")
+    client.create_model_version(name, f"runs:/{run.info.run_id}/x.txt", run.info.run_id)
+    assert registry.solo_check(name) is None
+    with pytest.raises(ModelNotRegistered):
+        registry.solo_check("models:/vip-rl-nonexistent@quick")
+
+
+def test_env_restart_after_crash_keeps_the_episode_going():
+    """on_crash=restart: a crash is reported in info and followed by a new start, not an end."""
+    from vip.envs import BalanceEnv
+
+    envs = {mode: BalanceEnv(on_crash=mode, reset_theta_deg=50.0, reset_omega_deg_s=0.0, max_episode_steps=400)
+            for mode in ("terminate", "restart")}
+    out = {}
+    for mode, env in envs.items():
+        env.reset(seed=3)
+        steps = []
+        for _ in range(400):
+            obs, _, term, trunc, info = env.step([0.0])  # no input: the pendulum falls
+            steps.append((term, trunc, info["crashed"], abs(np.arctan2(obs[1], obs[0]))))
+            if term or trunc:
+                break
+        out[mode] = steps
+    first = next(i for i, s in enumerate(out["terminate"]) if s[2])
+    assert out["terminate"][first][0] and len(out["terminate"]) == first + 1
+    restart = out["restart"]
+    assert restart[first][2] and not restart[first][0]          # the same crash, not an end
+    assert restart[first][3] <= np.radians(50.0)                  # observed at the new start
+    assert sum(s[2] for s in restart) >= 2 and restart[-1][1]   # falls again; truncated at 400
+    with pytest.raises(ValueError, match="on_crash='x' is invalid"):
+        BalanceEnv(on_crash="x")
+
+
+def test_airl_demonstrations_replayed_through_the_env_dynamics():
+    """experts.next_state=env: next states are what the learner's env makes of each expert step."""
+    import pandas as pd
+
+    from vip.envs import BalanceEnv
+    from vip.training.rl import airl_transitions
+
+    rng = np.random.default_rng(0)
+    n = 50
+    frame = pd.DataFrame({"trial_key": ["a"] * n, "phase": [3] * (n - 1) + [4],
+                          "theta_rad": rng.uniform(-1.0, 1.0, n), "omega_rad_s": rng.uniform(-3, 3, n),
+                          "d": rng.uniform(-1, 1, n).astype(np.float32)})
+    recorded = airl_transitions(frame, 3)
+    env = BalanceEnv()
+    replayed = airl_transitions(frame, 3, env)
+    assert np.array_equal(recorded.obs, replayed.obs) and np.array_equal(recorded.acts, replayed.acts)
+    assert np.array_equal(recorded.next_obs, observation(frame.theta_rad[1:].to_numpy(), frame.omega_rad_s[1:].to_numpy()))
+    for i in range(n - 1):
+        env.reset(seed=0)
+        env.theta_rad, env.omega_rad_s = float(frame.theta_rad[i]), float(frame.omega_rad_s[i])
+        obs, _, term, _, _ = env.step(recorded.acts[i])
+        assert np.array_equal(replayed.next_obs[i], obs) and replayed.dones[i] == term

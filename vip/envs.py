@@ -14,7 +14,9 @@ assistants learn from and of REF's RL envs:
   −(θ² + 0.1·ω² + 0.01·d²) in radians (REF's `pendulum_penalizeDeflection`);
 * start θ ~ U(±60°), ω ~ U(±300 °/s) (REF's "full random" start), from the env's seeded
   generator, so equal seeds give equal episodes;
-* termination when the physics reports a crash (|θ| ≥ crash angle, 60° in both presets);
+* termination when the physics reports a crash (|θ| ≥ crash angle, 60° in both presets), or
+  with `on_crash="restart"` a new start inside the same episode, as in the engine's trials (a
+  fixed horizon: an adversarial learner's reward cannot then be earned by ending episodes);
   truncation after `max_episode_steps` control steps (1500 = 30 s). REF used a wall-clock timer
   shared across episodes instead; a step count keeps training independent of machine speed.
 Every step's `info` carries `crashed` (bool), which the training curves count per episode.
@@ -50,6 +52,7 @@ class BalanceEnv(gym.Env):
         omega_cost: float = 0.1,
         deflection_cost: float = 0.01,
         omega_limit_rad_s: float = 20.0,
+        on_crash: str = "terminate",
     ):
         self.params = physics_from(physics_preset)
         self.substeps = int(round(control_dt_s / self.params.dt_s))
@@ -64,6 +67,9 @@ class BalanceEnv(gym.Env):
         self.omega_cost = float(omega_cost)
         self.deflection_cost = float(deflection_cost)
         self.omega_limit_rad_s = float(omega_limit_rad_s)
+        if on_crash not in ("terminate", "restart"):
+            raise ValueError(f"on_crash={on_crash!r} is invalid: expected terminate or restart")
+        self.on_crash = on_crash
         high = np.array([1.0, 1.0, self.omega_limit_rad_s], dtype=np.float32)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -82,27 +88,45 @@ class BalanceEnv(gym.Env):
             return 0.0
         return -(theta ** 2 + self.omega_cost * omega_rad_s ** 2 + self.deflection_cost * d ** 2)
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+    def _draw_start(self) -> None:
         self.theta_rad = float(self.np_random.uniform(-self.reset_theta_rad, self.reset_theta_rad))
         self.omega_rad_s = float(self.np_random.uniform(-self.reset_omega_rad_s, self.reset_omega_rad_s))
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._draw_start()
         self.steps = 0
         return self._obs(), {}
+
+    def advance(self, theta_rad: np.ndarray, omega_rad_s: np.ndarray, d: np.ndarray):
+        """One control step of this env's dynamics for a batch of states: (θ, ω, crashed).
+
+        A crashed row stays where it crashed. Used by `step` and to replay recorded expert
+        actions through the same dynamics the learner meets (vip.training.rl)."""
+        theta = np.array(theta_rad, dtype=np.float64)
+        omega = np.array(omega_rad_s, dtype=np.float64)
+        d = np.clip(np.asarray(d, dtype=np.float64), -1.0, 1.0)
+        crashed = np.zeros(theta.shape, dtype=bool)
+        for _ in range(self.substeps):
+            live = ~crashed
+            t, w, c = physics.step(self.params, theta[live], omega[live], d[live])
+            theta[live], omega[live] = t, w
+            crashed[live] = c
+        return theta, omega, crashed
 
     def step(self, action):
         d = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
         reward = self.reward(self.theta_rad, self.omega_rad_s, d)
-        theta, omega = np.float64(self.theta_rad), np.float64(self.omega_rad_s)
-        crashed = False
-        for _ in range(self.substeps):
-            theta, omega, c = physics.step(self.params, theta, omega, np.float64(d))
-            if bool(c):
-                crashed = True
-                break
-        self.theta_rad, self.omega_rad_s = float(theta), float(omega)
+        theta, omega, c = self.advance(np.array([self.theta_rad]), np.array([self.omega_rad_s]), np.array([d]))
+        crashed = bool(c[0])
+        self.theta_rad, self.omega_rad_s = float(theta[0]), float(omega[0])
         self.steps += 1
-        truncated = not crashed and self.steps >= self.max_episode_steps
-        return self._obs(), float(reward), crashed, truncated, {"crashed": crashed}
+        terminated = crashed
+        if crashed and self.on_crash == "restart":  # as the engine's trials: a new start, same episode
+            self._draw_start()
+            terminated = False
+        truncated = not terminated and self.steps >= self.max_episode_steps
+        return self._obs(), float(reward), terminated, truncated, {"crashed": crashed}
 
 
 if ENV_ID not in gym.registry:

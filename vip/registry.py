@@ -12,6 +12,7 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 TORCH_REQUIREMENTS = ["torch==2.13.0"]
+SOLO_CHECK_TAG = "vip.solo_check"  # on RL training runs and their registered versions: pass | fail
 
 
 class ModelNotRegistered(RuntimeError):
@@ -48,6 +49,15 @@ def resolve(uri_or_name: str, train_command: str | None = None):
     hint = f"; train it with: {train_command}" if train_command else ""
     raise ModelNotRegistered(
         f"model '{uri_or_name}' is not registered in {mlflow.get_tracking_uri()}{hint}")
+
+
+def solo_check(uri_or_name: str) -> str | None:
+    """The solo check of the registered version a reference resolves to: "pass", "fail", or None
+    for a version registered without one (a DL model, or an RL model trained before the check).
+    Raises ModelNotRegistered like `resolve`. Why: a report should mark an assistant that
+    cannot fly alone rather than rank it silently beside competent ones."""
+    tags = getattr(resolve(uri_or_name), "tags", {}) or {}
+    return tags.get(SOLO_CHECK_TAG)
 
 
 def set_alias(name: str, alias: str, version: str | int) -> None:

@@ -23,7 +23,10 @@ sets the training length); none is written here.
 Curves (per finished training episode, true Eq.-1 reward also for AIRL): `train/episode_reward`,
 `train/episode_length`, `train/crash_rate` (rolling over `curves.rolling_episodes`), x = env steps.
 After training the deterministic policy flies solo in the engine (`evaluate`: 10 × 30 s by
-default) and the run gets `solo_crashes` and `solo_mean_abs_theta_deg`. The SB3 zip is logged as
+default) and the run gets `solo_crashes` and `solo_mean_abs_theta_deg`, checked against
+`evaluate.max_crashes` / `evaluate.max_mean_abs_theta_deg`: one log line, the tag `vip.solo_check`
+(pass | fail) on the run and on the registered version, the metric `solo_check_pass`; a failed
+check is reported, never fatal, so a sweep goes on. The SB3 zip is logged as
 an artifact (`sb3/`) and registered as `<registered_name>` behind `vip.policies.rl.SB3PolicyModel`,
 with the alias `<profile>` on the new version.
 """
@@ -38,12 +41,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from vip.config import ConfigError, to_container
+from vip.registry import SOLO_CHECK_TAG
 
 ALGOS = {  # kind → SB3 algorithm that holds the result
     "sac": "sac", "ddpg": "ddpg", "sac_bc": "sac", "ddpg_bc": "ddpg", "sac_airl": "sac",
 }
 BUDGET_KEYS = {"sac": ("timesteps",), "ddpg": ("timesteps",), "sac_bc": ("epochs",),
                "ddpg_bc": ("epochs",), "sac_airl": ("timesteps",)}
+SOLO_CHECK_VALUES = {True: "pass", False: "fail"}
 PIP_REQUIREMENTS = ["stable-baselines3==2.2.1", "gymnasium==0.29.1", "torch==2.13.0"]
 GENERATE_DATA = "python -m vip.data.generate size=quick"
 
@@ -73,6 +78,12 @@ def validate(cfg) -> None:
         v = budget.get(key)
         if not isinstance(v, int) or isinstance(v, bool) or v < 1:
             raise ConfigError(f"model.budget.{profile}.{key}={v!r} is invalid: expected a whole number ≥ 1")
+    ev = m["evaluate"]
+    for key in ("max_crashes", "max_mean_abs_theta_deg"):
+        v = ev.get(key) if isinstance(ev, Mapping) else None
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or v < 0:
+            raise ConfigError(f"model.evaluate.{key}={v!r} is invalid: expected a number ≥ 0 "
+                              "(the solo check's threshold)")
     sigma = m.get("action_noise_sigma")
     if not isinstance(sigma, (int, float)) or sigma < 0:
         raise ConfigError(f"model.action_noise_sigma={sigma!r} is invalid: expected a number ≥ 0")
@@ -120,7 +131,7 @@ class EpisodeCurves:
 
         class _Record(gym.Wrapper):
             def reset(self, **kwargs):
-                self._ret, self._len = 0.0, 0
+                self._ret, self._len, self._crashed = 0.0, 0, False
                 return self.env.reset(**kwargs)
 
             def step(self, action):
@@ -128,8 +139,9 @@ class EpisodeCurves:
                 curves.env_steps += 1
                 self._ret += float(r)
                 self._len += 1
+                self._crashed |= bool(info.get("crashed", term))  # an env may restart after a crash
                 if term or trunc:
-                    curves.episodes.append((curves.env_steps, self._ret, self._len, bool(info.get("crashed", term))))
+                    curves.episodes.append((curves.env_steps, self._ret, self._len, self._crashed))
                 return obs, r, term, trunc, info
 
         return _Record(env)
@@ -161,6 +173,17 @@ class EpisodeCurves:
         return {"train_episodes": float(len(self.episodes)),
                 "train_final_episode_reward": float(np.mean([e[1] for e in tail])),
                 "train_final_crash_rate": float(np.mean([e[3] for e in tail]))}
+
+
+def make_env(m: Mapping, physics: Mapping | None):
+    """One unwrapped `vip/Balance-v0` with the model's env settings and the run's physics."""
+    import gymnasium as gym
+
+    import vip.envs  # noqa: F401  (registers the id)
+
+    kwargs = dict(m["env"].get("kwargs") or {})
+    kwargs["physics_preset"] = physics
+    return gym.make(m["env"]["id"], **kwargs).unwrapped
 
 
 def make_venv(m: Mapping, physics: Mapping | None, curves: EpisodeCurves, seed: int, n_envs: int | None = None):
@@ -242,9 +265,14 @@ def bc_dataset(frame, phase: int) -> tuple[np.ndarray, np.ndarray]:
     return _obs(sel), np.clip(sel["d"].to_numpy(np.float32), -1.0, 1.0)[:, None]
 
 
-def airl_transitions(frame, phase: int):
+def airl_transitions(frame, phase: int, env=None):
     """imitation Transitions: consecutive row pairs of a trial whose first row is in `phase`;
-    done where the next row is not (REF's construction)."""
+    done where the next row is not (REF's construction).
+
+    With `env` (a vip.envs.BalanceEnv), the next state and done are instead what the env's
+    dynamics make of the expert's state and action (REF's construction for fine-tuning): the
+    experts may have flown other physics (the MARS device) than the learner, and a discriminator
+    that sees both would tell them apart by the dynamics rather than by the behaviour."""
     from imitation.data.types import Transitions
 
     keys = frame["trial_key"].astype(str).to_numpy()
@@ -253,8 +281,16 @@ def airl_transitions(frame, phase: int):
     cur = np.flatnonzero(same & (ph[:-1] == phase))
     obs = _obs(frame)
     acts = np.clip(frame["d"].to_numpy(np.float32), -1.0, 1.0)[:, None]
+    if env is None:
+        next_obs, dones = obs[cur + 1], ph[cur + 1] != phase
+    else:
+        from vip.policies.rl import observation
+
+        theta, omega, dones = env.advance(frame["theta_rad"].to_numpy(float)[cur],
+                                          frame["omega_rad_s"].to_numpy(float)[cur], acts[cur, 0])
+        next_obs = observation(theta, np.clip(omega, -env.omega_limit_rad_s, env.omega_limit_rad_s))
     return Transitions(obs=obs[cur], acts=acts[cur], infos=np.array([{}] * len(cur)),
-                       next_obs=obs[cur + 1], dones=ph[cur + 1] != phase)
+                       next_obs=next_obs, dones=dones)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -335,7 +371,11 @@ def _train_airl(m, c, curves, seed):
 
     a = m["airl"]
     t0 = time.perf_counter()
-    demos = airl_transitions(expert_rows(c["data"], m["experts"]), int(m["experts"]["phase"]))
+    replay = m["experts"].get("next_state", "recorded")
+    if replay not in ("recorded", "env"):
+        raise ValueError(f"model.experts.next_state={replay!r} is invalid: expected recorded or env")
+    env = make_env(m, c.get("physics")) if replay == "env" else None
+    demos = airl_transitions(expert_rows(c["data"], m["experts"]), int(m["experts"]["phase"]), env)
     load_minutes = (time.perf_counter() - t0) / 60.0
     venv = make_venv(m, c.get("physics"), curves, seed)
     gen = _new_model(m, venv, seed)
@@ -379,8 +419,22 @@ def fly_solo(model, physics: Mapping | None, evaluate: Mapping) -> dict[str, flo
     return {"solo_crashes": float(agg["crashes"]), "solo_mean_abs_theta_deg": float(agg["mean_abs_theta_deg"])}
 
 
-def register(model, m: Mapping, profile: str):
-    """Log the zip (run artifact `sb3/`) and register it behind the pyfunc wrapper; alias = profile."""
+def solo_check(figures: Mapping, evaluate: Mapping) -> tuple[bool, str]:
+    """(passed, one line) for the solo flight against `evaluate.max_crashes` and
+    `evaluate.max_mean_abs_theta_deg`: a trained assistant that cannot fly alone should say so."""
+    crashes, theta = figures["solo_crashes"], figures["solo_mean_abs_theta_deg"]
+    max_crashes, max_theta = evaluate["max_crashes"], evaluate["max_mean_abs_theta_deg"]
+    ok_crashes = crashes <= max_crashes
+    ok_theta = math.isfinite(theta) and theta <= max_theta
+    passed = ok_crashes and ok_theta
+    line = (f"solo check {'passed' if passed else 'FAILED'}: {crashes:g} crashes {'≤' if ok_crashes else '>'} "
+            f"{max_crashes:g}, mean |θ| {theta:.1f}° {'≤' if ok_theta else '>'} {max_theta:g}°")
+    return passed, line
+
+
+def register(model, m: Mapping, profile: str, tags: Mapping[str, str] | None = None):
+    """Log the zip (run artifact `sb3/`) and register it behind the pyfunc wrapper; `tags` go on
+    the new version before the alias = profile moves to it (a reader never sees it untagged)."""
     import mlflow
     from mlflow.tracking import MlflowClient
 
@@ -395,6 +449,8 @@ def register(model, m: Mapping, profile: str):
                                        registered_model_name=m["registered_name"],
                                        metadata={"algo": ALGOS[m["algo"]], "kind": m["algo"]})
     version = str(info.registered_model_version)
+    for key, value in (tags or {}).items():
+        MlflowClient().set_model_version_tag(m["registered_name"], version, key, value)
     MlflowClient().set_registered_model_alias(m["registered_name"], profile, version)
     return MlflowClient().get_model_version(m["registered_name"], version)
 
@@ -414,8 +470,13 @@ def fit(cfg):
     figures["train_minutes"] = (time.perf_counter() - t0) / 60.0
     figures.update(curves.summary())
     figures.update(fly_solo(model, c.get("physics"), m["evaluate"]))
+    passed, line = solo_check(figures, m["evaluate"])
+    figures["solo_check_pass"] = float(passed)
+    print(f"[vip] train/{m['name']}: {line}")
+    verdict = SOLO_CHECK_VALUES[passed]
+    mlflow.set_tags({SOLO_CHECK_TAG: verdict, f"{SOLO_CHECK_TAG}_detail": line})
     mlflow.log_metrics({k: v for k, v in figures.items() if math.isfinite(v)})
-    mv = register(model, m, c["profile"])
+    mv = register(model, m, c["profile"], tags={SOLO_CHECK_TAG: verdict})
     figures["registered_version"] = float(mv.version)
     return model, figures
 

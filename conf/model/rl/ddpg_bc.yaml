@@ -52,6 +52,8 @@ evaluate:                      # after training: the policy flies solo in the en
   n_trials: 10
   duration_s: 30.0
   seed: 0
+  max_crashes: 1                # solo check (run and version tag vip.solo_check): at most this many crashes
+  max_mean_abs_theta_deg: 15.0  # ... and a mean |θ| of at most this; a failed check is logged, not fatal
 curves:
   rolling_episodes: 10         # window of train/crash_rate
   flush_every_episodes: 10     # MLflow writes are batched
