@@ -35,6 +35,7 @@ hyperparams:                   # the generator: stable_baselines3.SAC(...)
 experts:                       # Good people's balancing rows of the MARS-format file (data.mars.*)
   proficiency: Good
   phase: 3
+  next_state: recorded         # recorded (REF) | env: replay each expert step through the training physics
 airl:                          # imitation.algorithms.adversarial.airl.AIRL(...)
   demo_batch_size: 64
   gen_replay_buffer_capacity: 2048
