@@ -24,6 +24,7 @@ out_dir: outputs/human_ai      # the study's `out_dir` wins when it sets one
 # Real-time loop
 clock: real                    # real | fake (simulated time, for tests and simulated sessions)
 fps: 60                        # rendered frames per second; physics always runs at 1/dt = 200 Hz
+time_scale: 1.0                # pendulum seconds per clock second: 1 = real time; REF's pace ≈ 0.2175 (one 5-ms step per frame at ≈ 43.5 fps)
 max_steps_per_frame: 40        # catch-up limit (0.2 s of physics); beyond it the lock slips (logged)
 pause_on_crash: true           # "You have crashed. Press space to continue" (pause excluded from time)
 prompts: true                  # "Press space to start" before each trial

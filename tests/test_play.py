@@ -4,6 +4,7 @@ import os
 os.environ["SDL_VIDEODRIVER"] = "dummy"
 os.environ["SDL_AUDIODRIVER"] = "dummy"
 
+import json  # noqa: E402
 import math  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -149,15 +150,50 @@ def test_realtime_lock_over_a_30_s_trial_on_a_simulated_clock():
 
 
 def test_realtime_lock_on_the_real_clock_for_one_second():
-    clock = RealClock()
+    """The real clock drives the same loop: every step is done, and none before the clock says it
+    is due (a lower bound only: how closely the loop keeps time on a loaded machine is a figure,
+    not a test — `benchmarks/play.py`)."""
     trial = RealtimeTrial(PhysicsParams(), TrialSpec(mode="solo", duration_s=1.0, prompts=False, fps=60),
-                          PolicyInput(PDPilot()), clock, ScriptedEvents(None), display=Display(DisplayParams()))
-    t0 = clock.now()
+                          PolicyInput(PDPilot()), RealClock(), ScriptedEvents(None), display=Display(DisplayParams()))
     r = trial.run()
-    wall = clock.now() - t0
-    assert r.meta["n_steps"] == 200
-    assert abs(wall - 1.0) < 0.1                             # one frame plus scheduling on a shared machine
-    assert r.meta["frames"] >= 30
+    assert r.meta["n_steps"] == r.log.n_steps == 200 and r.meta["clock"] == "RealClock"
+    assert r.meta["wall_s"] >= 1.0 - 1e-6                    # the 200th step is due at 1 s of clock time
+
+
+def _solo(clock, time_scale=1.0):
+    return RealtimeTrial(PhysicsParams(), TrialSpec(mode="solo", duration_s=7.5, prompts=False, fps=60,
+                                                    time_scale=time_scale),
+                         PolicyInput(PDPilot()), clock, ScriptedEvents(None), display=None).run()
+
+
+@pytest.mark.parametrize("overshoot_s", [0.0, 0.03])
+def test_time_scale_slows_the_pendulum_against_the_clock(overshoot_s):
+    """time_scale 0.25: 30 s of clock time advance 1500 steps (7.5 s of pendulum), also with
+    frames up to 30 ms late; the physics is the real-time trial's, step for step."""
+    clock = FakeClock(overshoot_s=overshoot_s, seed=4)
+    r = _solo(clock, time_scale=0.25)
+    assert r.meta["n_steps"] == r.log.n_steps == 1500 and r.meta["time_scale"] == 0.25
+    # the last step is due at 30 s: it runs at the first frame from then on, whose wait ends the loop
+    frame_s = 1 / 60 + overshoot_s
+    assert 30.0 <= r.meta["wall_s"] == clock.now() <= 30.0 + 2 * frame_s + 1e-9
+    assert r.meta["max_lag_steps"] < 1.0 + 1e-9 and r.meta["slip_s"] == 0.0
+    real = _solo(FakeClock())
+    assert real.meta["time_scale"] == 1.0 and 7.5 <= real.meta["wall_s"] <= 7.5 + 2 / 60 + 1e-9
+    assert np.array_equal(real.log.theta_rad, r.log.theta_rad) and np.array_equal(real.log.d, r.log.d)
+
+
+def test_time_scale_is_in_the_saved_trial_metadata(tmp_path):
+    from vip.play import store
+
+    store.save_trial(tmp_path, 0, _solo(FakeClock(), time_scale=0.5), {"task": "solo"})
+    meta = json.loads((tmp_path / "trial_0.json").read_text())
+    assert meta["time_scale"] == 0.5 and meta["physics_s"] == 7.5 and 15.0 <= meta["wall_s"] <= 15.0 + 2 / 60 + 1e-9
+
+
+@pytest.mark.parametrize("bad", [0, -0.5, float("nan"), float("inf"), "fast", True])
+def test_time_scale_must_be_a_positive_number(bad):
+    with pytest.raises(ValueError, match=r"^play\.time_scale=.* is invalid: expected a number > 0"):
+        TrialSpec(time_scale=bad)
 
 
 def test_catch_trial_shows_random_arrows_regardless_of_the_trigger():
@@ -186,3 +222,14 @@ def test_coaching_stores_disagreements_with_the_model_window():
     flagged = f[f["triggered"]]
     assert np.allclose(flagged["d"], -flagged["pilot_action"])   # person's direction, model's magnitude
     assert np.allclose(f.loc[~f["triggered"], "d"], f.loc[~f["triggered"], "pilot_action"])
+
+
+def test_command_line_rejects_a_zero_time_scale_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "vip.play", "time_scale=0", "headless=true", f"out_dir={tmp_path}"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == ["vip.play: error: play.time_scale=0 is invalid: expected a number > 0 "
+                                             "(pendulum seconds per clock second; 1 = real time)"]

@@ -117,6 +117,22 @@ def test_interrupted_session_resumes_at_the_task_it_stopped_in(tmp_path):
     assert all(store.trial_done(sdir / t, i) for t in ("assisted", "coaching") for i in range(2))
 
 
+def test_a_session_at_a_slowed_pace_records_it_in_every_trial(tmp_path):
+    """`time_scale=0.5`: each 1-s (pendulum) trial takes 2 s of clock time, with its 200 steps."""
+    SessionRunner(_cfg(tmp_path, "time_scale=0.5"), "P01", 1, _devices(FakeClock(), pattern()),
+                  say=lambda m: None).run()
+    metas = [json.loads(p.read_text()) for p in (tmp_path / "P01" / "session1").glob("*/trial_*.json")]
+    assert len(metas) == 6
+    for m in metas:
+        assert m["time_scale"] == 0.5 and m["n_steps"] == 200 and abs(m["wall_s"] - 2.0) < 0.05
+
+
+def test_an_invalid_time_scale_stops_the_session_before_it_starts(tmp_path):
+    with pytest.raises(ValueError, match=r"^play\.time_scale=0 is invalid: expected a number > 0"):
+        SessionRunner(_cfg(tmp_path, "time_scale=0"), "P01", 1, _devices(FakeClock(), pattern()))
+    assert not (tmp_path / "P01").exists()
+
+
 def test_catch_trials_option_marks_one_trial_per_assisted_task(tmp_path):
     cfg = _cfg(tmp_path)
     assert cfg["study"]["catch_trials"] is True

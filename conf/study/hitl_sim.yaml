@@ -6,7 +6,7 @@ name: hitl_sim
 out_dir: outputs/hitl_sim
 seed: 0
 trials_per_task: 3
-trial_duration_s: 30.0
+trial_duration_s: 30.0         # pendulum seconds; on the clock it lasts this / time_scale (conf/play.yaml)
 catch_trials: true
 catch_prob: 0.5
 coaching_execute: human_direction

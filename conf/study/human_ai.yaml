@@ -5,7 +5,7 @@ name: human_ai
 out_dir: outputs/human_ai
 seed: 0
 trials_per_task: 3
-trial_duration_s: 30.0
+trial_duration_s: 30.0         # pendulum seconds; on the clock it lasts this / time_scale (conf/play.yaml)
 catch_trials: false            # true: one random trial of each assisted task shows random arrows
 catch_prob: 0.5                # per frame, in a catch trial
 coaching_execute: human_direction

@@ -11,7 +11,7 @@ from typing import Callable, Mapping
 
 from vip.config import build_policy, physics_params
 from vip.play.protocol import Devices, SessionRunner, build_crash_gate, use_store
-from vip.play.realtime import RealtimeTrial, TrialSpec
+from vip.play.realtime import RealtimeTrial, TrialSpec, check_time_scale
 
 
 def merged_display(cfg: Mapping) -> dict:
@@ -71,7 +71,8 @@ def free_play(cfg: Mapping, dev: Devices, say: Callable[[str], None] = print) ->
                          fps=float(cfg.get("fps", 60)), pause_on_crash=bool(cfg.get("pause_on_crash", True)),
                          prompts=bool(cfg.get("prompts", True)),
                          coaching_execute=str(cfg.get("coaching_execute", "human_direction")),
-                         max_steps_per_frame=int(cfg.get("max_steps_per_frame", 40)))
+                         max_steps_per_frame=int(cfg.get("max_steps_per_frame", 40)),
+                         time_scale=check_time_scale(cfg["time_scale"]))
         trial = RealtimeTrial(physics_params(cfg["physics"]), spec, dev.human, dev.clock, dev.events,
                               display=dev.display, assistant=assistant, crash_predictor=predictor, gate=gate)
         result = trial.run(start_prompt=[f"{cfg['mode']} trial {i + 1}", "Press space to start."])
@@ -83,6 +84,7 @@ def free_play(cfg: Mapping, dev: Devices, say: Callable[[str], None] = print) ->
 def play(cfg: Mapping, devices: Devices | None = None, ask: Callable[[str], str] = input,
          say: Callable[[str], None] = print):
     """Free play, or one session of `cfg.study` (+ the survey after session 2)."""
+    check_time_scale(cfg["time_scale"])  # before a window opens
     dev = devices or make_devices(cfg)
     if not cfg.get("study"):
         return free_play(cfg, dev, say)

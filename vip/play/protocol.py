@@ -33,7 +33,7 @@ import numpy as np
 
 from vip.config import ConfigError, build_policy, crash_predictor_spec, physics_params
 from vip.play import store
-from vip.play.realtime import RealtimeTrial, SessionInterrupted, TrialSpec
+from vip.play.realtime import RealtimeTrial, SessionInterrupted, TrialSpec, check_time_scale
 from vip.sim.trigger import GateParams
 
 SESSIONS = (1, 2)
@@ -149,6 +149,7 @@ class SessionRunner:
         self.out_dir = Path(self.study.get("out_dir") or cfg.get("out_dir", "outputs/human_ai"))
         self.tasks = tasks_of(self.study, self.session)
         self.physics = physics_params(cfg["physics"])
+        self.time_scale = check_time_scale(cfg["time_scale"])
         self.sdir = store.session_dir(self.out_dir, participant, self.session)
 
     def _assistants(self) -> dict[str, tuple[str, str | None, object]]:
@@ -201,7 +202,8 @@ class SessionRunner:
                                  fps=float(play.get("fps", 60)), pause_on_crash=bool(play.get("pause_on_crash", True)),
                                  prompts=bool(play.get("prompts", True)),
                                  coaching_execute=str(study.get("coaching_execute", "human_direction")),
-                                 max_steps_per_frame=int(play.get("max_steps_per_frame", 40)))
+                                 max_steps_per_frame=int(play.get("max_steps_per_frame", 40)),
+                                 time_scale=self.time_scale)
                 trial = RealtimeTrial(self.physics, spec, self.dev.human, self.dev.clock, self.dev.events,
                                       display=self.dev.display, assistant=assistant,
                                       crash_predictor=crash_predictor if task.mode == "assisted" else None,

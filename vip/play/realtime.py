@@ -1,13 +1,16 @@
 """One interactive trial: physics at 200 Hz locked to the clock, a person at the joystick.
 
-Why locked to the clock: REF advanced 5 ms of physics per rendered frame at ≤ 60 fps, so its
-participants balanced a pendulum running at ~0.3× real time. Here each rendered frame runs as many
-5-ms physics steps as the clock says are due, `floor((now − start − paused) / dt) − steps done`,
-so after t seconds of (unpaused) clock time the physics has advanced round(t / dt) steps ± one
-frame, whatever the frame rate. The clock is injected (`vip.play.clock`): the wall clock for
-people, a simulated one for tests and simulated sessions. A frame that takes too long is
-caught up in one go up to `max_steps_per_frame`; beyond that the lock slips and the slip is
-recorded in the trial's metadata. Pauses (crash prompts) are excluded from trial time.
+Why locked to the clock: REF advanced 5 ms of physics per rendered frame at ≈ 43.5 frames/s, so
+its participants balanced a pendulum running at ≈ 0.22× real time. Here each rendered frame runs
+as many 5-ms physics steps as the clock says are due,
+`floor(time_scale · (now − start − paused) / dt) − steps done`, so after t seconds of (unpaused)
+clock time the physics has advanced round(time_scale · t / dt) steps ± one frame, whatever the
+frame rate. `time_scale` is pendulum seconds per clock second: 1 (real time) shows people the
+true dynamics; a value below 1 reproduces a slowed pace such as REF's (≈ 0.2175). The clock is
+injected (`vip.play.clock`): the wall clock for people, a simulated one for tests and simulated
+sessions. A frame that takes too long is caught up in one go up to `max_steps_per_frame`; beyond
+that the lock slips and the slip (clock seconds) is recorded in the trial's metadata, with
+`time_scale`. Pauses (crash prompts) are excluded from trial time.
 
 Within a frame, per step n (the engine's order, `vip.sim.engine`):
 1. the crash predictor (if any) at its own rate, gated as in the engine (only where it can change
@@ -54,6 +57,15 @@ class SessionInterrupted(RuntimeError):
     """The participant (or operator) closed the window or pressed Escape."""
 
 
+def check_time_scale(value) -> float:
+    """`play.time_scale` as a float, or a one-line error: a pace of 0 or less never ends a trial."""
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+    if not ok:
+        raise ValueError(f"play.time_scale={value!r} is invalid: expected a number > 0 "
+                         "(pendulum seconds per clock second; 1 = real time)")
+    return float(value)
+
+
 @dataclass(frozen=True)
 class TrialSpec:
     """One interactive trial (config `play.*` and the study's task entries)."""
@@ -69,8 +81,10 @@ class TrialSpec:
     prompts: bool = True
     coaching_execute: str = "human_direction"  # | model
     max_steps_per_frame: int = 40
+    time_scale: float = 1.0  # pendulum seconds per clock second
 
     def __post_init__(self):
+        check_time_scale(self.time_scale)
         if self.mode not in MODES:
             raise ValueError(f"mode={self.mode!r} is invalid: expected one of {', '.join(MODES)}")
         if self.coaching_execute not in ("human_direction", "model"):
@@ -165,6 +179,7 @@ class RealtimeTrial:
         sched_a = scheds.get("assistant")
         sched_c = scheds.get("crash_predictor")
         gate = self.gate
+        scale = float(spec.time_scale)
         n = 0
         frames = 0
         paused = 0.0
@@ -179,10 +194,10 @@ class RealtimeTrial:
             if spec.catch and spec.mode == "assisted":
                 catch_now = bool(cue_rng.uniform() < spec.catch_prob)
                 catch_dir = 1 if cue_rng.uniform() < 0.5 else -1
-            ideal = (self.clock.now() - t_start - paused - slip) / dt
+            ideal = (self.clock.now() - t_start - paused - slip) * scale / dt
             target = min(N, int(math.floor(ideal + 1e-9)))
             if target - n > spec.max_steps_per_frame:  # the lock slips rather than freeze the screen
-                slip += (target - n - spec.max_steps_per_frame) * dt
+                slip += (target - n - spec.max_steps_per_frame) * dt / scale
                 target = n + spec.max_steps_per_frame
             max_steps_frame = max(max_steps_frame, target - n)
             crashed_this_frame = False
@@ -242,7 +257,7 @@ class RealtimeTrial:
                 n += 1
                 if crashed_this_frame and spec.pause_on_crash and spec.prompts:
                     break
-            lag = (self.clock.now() - t_start - paused - slip) / dt - n
+            lag = (self.clock.now() - t_start - paused - slip) * scale / dt - n
             if n < N:
                 max_lag = max(max_lag, lag)
             if self.display is not None:
