@@ -4,7 +4,6 @@ from __future__ import annotations
 import filecmp
 import subprocess
 import sys
-import time
 
 import pandas as pd
 import pytest
@@ -86,12 +85,16 @@ def test_the_mars_file_is_flown_on_the_rate_limited_device_unless_asked_otherwis
     assert unlimited["omega_rad_s"].abs().max() > default.mars_physics.velocity_limit_rad_s
 
 
-def test_command_line_quick_run_within_budget(tmp_path):
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "vip.data.generate", "size=quick", f"out_dir={tmp_path}"],
-                   check=True, capture_output=True)
-    assert time.perf_counter() - t0 < 10.0  # budget 5 s; slack for a loaded machine
-    assert (tmp_path / "vip" / "vip_overall_proficiency.csv").exists()
+def test_command_line_quick_run(tmp_path):
+    """The command writes the quick population (its time against the 5-s budget:
+    benchmarks/data_generation.py)."""
+    r = subprocess.run([sys.executable, "-m", "vip.data.generate", "size=quick", f"out_dir={tmp_path}"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    for rel in ("mars/data_all.csv", "mars/overall_proficiency.csv", "vip/vip_data_all.csv",
+                "vip/vip_overall_proficiency.csv"):
+        assert (tmp_path / rel).exists(), rel
+    assert loaders.load_proficiency(tmp_path / "mars" / "overall_proficiency.csv").size == 6
 
 
 def test_people_follow_the_real_ids():

@@ -5,7 +5,6 @@ os.environ["SDL_VIDEODRIVER"] = "dummy"
 os.environ["SDL_AUDIODRIVER"] = "dummy"
 
 import json  # noqa: E402
-import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
@@ -27,11 +26,9 @@ def store(tmp_path_factory):
 
 def test_two_simulated_participants_run_both_sessions_finetune_and_report(tmp_path, store):
     out = tmp_path / "sim"
-    t0 = time.perf_counter()
     res = simulate_study(["study=hitl_sim", f"study.out_dir={out}", "study.trial_duration_s=2.0",
                           "study.trials_per_task=2", "study.simulation.participants=2",
                           "finetune.evaluate.n_trials=2", "finetune.evaluate.duration_s=10", "mlflow=true", *store], say=lambda m: None)
-    elapsed = time.perf_counter() - t0
     assert res["participants"] == ["P01", "P02"]
     for p in ("P01", "P02"):
         for session, tasks in ((1, ("solo", "assisted", "coaching")),
@@ -39,6 +36,10 @@ def test_two_simulated_participants_run_both_sessions_finetune_and_report(tmp_pa
             for task in tasks:
                 for i in range(2):
                     assert (out / p / f"session{session}" / task / f"trial_{i}.parquet").exists()
+                    meta = json.loads((out / p / f"session{session}" / task / f"trial_{i}.json").read_text())
+                    # 2 s at 200 Hz on the simulated clock, 20 frames/s with frames up to 10 ms late
+                    assert meta["clock"] == "FakeClock" and meta["n_steps"] == 400 and meta["slip_s"] == 0.0
+                    assert 40 <= meta["frames"] <= 42 and meta["max_steps_per_frame_used"] <= 12
         survey = json.loads((out / p / "survey.json").read_text())
         assert len(survey["tasks"]) == 3
     ft = json.loads((out / "P01" / "session2" / "assisted_finetuned" / "trial_0.json").read_text())
@@ -65,7 +66,6 @@ def test_two_simulated_participants_run_both_sessions_finetune_and_report(tmp_pa
     assert tm["score"].notna().sum() == 2 * 5                   # every non-coaching task scored
     assert set(pd.read_csv(paths["wilcoxon"])["comparison"]) == {"S1T1 vs S2T1", "S2T1 vs S2T2"}
     assert 0.0 <= res["report"]["follow_rate"] <= 1.0
-    assert elapsed < 120
 
 
 def test_follow_rate_applies_the_450_ms_window():
@@ -181,11 +181,13 @@ def test_finetune_sb3_assistants(tmp_path, store, kind, algo):
 
 
 @pytest.mark.slow
-def test_four_simulated_participants_at_paper_durations_within_five_minutes(tmp_path, store):
-    t0 = time.perf_counter()
-    res = simulate_study(["study=hitl_sim", f"study.out_dir={tmp_path / 'sim'}", *store], say=print)
-    elapsed = time.perf_counter() - t0
-    print(f"hitl-sim, 4 participants x 2 sessions x 9 trials x 30 s + fine-tuning + report: {elapsed:.1f} s "
-          f"{res['timings']}")
-    assert len(res["participants"]) == 4
-    assert elapsed <= 300
+def test_four_simulated_participants_at_paper_durations(tmp_path, store):
+    """The study at its own sizes: every trial of every task, 6000 steps each (how long it takes:
+    benchmarks/hitl_sim.py)."""
+    out = tmp_path / "sim"
+    res = simulate_study(["study=hitl_sim", f"study.out_dir={out}", *store], say=print)
+    assert res["participants"] == ["P01", "P02", "P03", "P04"]
+    metas = [json.loads(p.read_text()) for p in out.glob("P0*/session*/*/trial_*.json")]
+    assert len(metas) == 4 * 2 * 3 * 3
+    assert all(m["n_steps"] == 6000 and m["clock"] == "FakeClock" and m["slip_s"] == 0.0 for m in metas)
+    assert set(res["finetuned"]) == {"A", "B"} and all(f["alias"] == "hitl" for f in res["finetuned"].values())

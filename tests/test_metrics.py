@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import time
 import warnings
 
 import numpy as np
@@ -322,7 +321,9 @@ def test_metrics_on_real_engine_run():
     assert np.isfinite(list(aggregate(out).values())).all()
 
 
-def test_per_trial_is_fast_on_a_30_by_6000_cell():
+def test_per_trial_on_a_30_by_6000_cell_equals_each_trial_alone():
+    """The vectorised group sums never mix trials, also with rows out of order (its speed is a
+    figure in benchmarks/analysis.py)."""
     rng = np.random.default_rng(0)
     B, N = 30, 6000
     n = B * N
@@ -333,12 +334,8 @@ def test_per_trial_is_fast_on_a_30_by_6000_cell():
         "triggered": rng.uniform(size=n) < 0.3, "reset": np.zeros(n, bool),
         "crash": rng.uniform(size=n) < 0.001,
     })
-    per_trial(frame)  # warm-up
-    best = min(_timed(per_trial, frame) for _ in range(3))
-    assert best < 0.05, f"per_trial took {best * 1e3:.1f} ms"
-
-
-def _timed(fn, *args) -> float:
-    t = time.perf_counter()
-    fn(*args)
-    return time.perf_counter() - t
+    together = per_trial(frame.sample(frac=1.0, random_state=1))
+    alone = pd.concat([per_trial(g) for _, g in frame.groupby("trial")])
+    assert list(together.index) == list(range(B))
+    pd.testing.assert_frame_equal(together, alone, check_exact=False, rtol=1e-12, atol=1e-9)
+    assert together["crashes"].sum() == frame["crash"].sum()

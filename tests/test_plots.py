@@ -1,7 +1,5 @@
-"""Phase plot: writes a PNG, colours the deflection classes, is fast and leaks no figures."""
+"""Phase plot: writes a PNG, colours the deflection classes and leaks no figures."""
 from __future__ import annotations
-
-import time
 
 import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
@@ -45,12 +43,13 @@ def test_destabilizing_cyan_anticipatory_red(tmp_path):
     assert c_other["red"] == 0 and c_other["cyan"] == 0
 
 
-def test_fast_for_18000_points(tmp_path):
+def test_a_cell_of_18000_points_makes_one_png_and_no_open_figure(tmp_path):
+    """A 3 × 30-s cell at 200 Hz (how fast: benchmarks/analysis.py)."""
     rng = np.random.default_rng(1)
     n = 18000
     f = frame_of(rng.normal(0, 20, n), rng.normal(0, 60, n), rng.uniform(-1, 1, n))
-    phase_plot(f.iloc[:100], tmp_path / "warm.png")  # first call pays for font caches
-    t = time.perf_counter()
-    phase_plot(f, tmp_path / "big.png")
-    assert time.perf_counter() - t < 0.5
+    out = phase_plot(f, tmp_path / "big.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    c = pixel_counts(out)
+    assert c["cyan"] > 100 and c["red"] > 100
     assert plt.get_fignums() == []

@@ -37,14 +37,43 @@ def test_diffusion_of_a_random_walk():
     assert proficiency.diffusion(x, seg, rate, proficiency.LONG_S) == pytest.approx(D, rel=0.15)
 
 
-def test_labels_and_ari(quick_frame):
-    frame, truth = quick_frame
-    feats = proficiency.person_features(frame, rate_hz=50.0)
-    pred = proficiency.label(feats)
-    assert set(pred) <= {"Good", "Medium", "Bad"}
-    assert proficiency.agreement(truth.reindex(pred.index), truth) == 1.0
-    shuffled = pd.Series(np.roll(truth.reindex(pred.index).to_numpy(), 1), index=pred.index)
+def test_ari_is_one_for_the_same_split_and_less_for_another(quick_frame):
+    _, truth = quick_frame
+    renamed = truth.map({"Good": "Bad", "Medium": "Good", "Bad": "Medium"})   # same groups, other names
+    assert proficiency.agreement(renamed, truth) == 1.0
+    shuffled = pd.Series(np.roll(truth.to_numpy(), 1), index=truth.index)
     assert proficiency.agreement(shuffled, truth) < 1.0
+
+
+@pytest.fixture(scope="module")
+def population(tmp_path_factory):
+    """All 34 MARS people, 4 × 30 s each (the quick size's 6 people are too few for a 3-component
+    mixture: its labels there change with the seed); a token VIP file."""
+    from hydra import compose, initialize_config_dir
+
+    from tests.test_data_generate import CONF
+
+    out = tmp_path_factory.mktemp("population")
+    with initialize_config_dir(config_dir=CONF, version_base=None):
+        cfg = compose("generate", overrides=[
+            f"out_dir={out}", "sizes.full.mars.days=1", "sizes.full.mars.trials_per_day=4",
+            "sizes.full.mars.duration_s=30.0", "sizes.full.vip.people={good: 1, medium: 1, bad: 1}",
+            "sizes.full.vip.trials=1", "sizes.full.vip.duration_s=5.0"])
+    generate.generate(cfg)
+    return loaders.load(out / "mars" / "data_all.csv"), loaders.load_proficiency(out / "mars" / "overall_proficiency.csv")
+
+
+def test_bgmm_labels_agree_with_the_generators_groups(population):
+    """The labels come from behaviour alone and are compared with the groups the people were
+    generated from (measured: ARI 0.82 for seeds 0-5, 32 of 34 people named as in the file)."""
+    frame, truth = population
+    pred = proficiency.label(proficiency.person_features(frame, rate_hz=50.0))
+    truth = truth.reindex(pred.index)
+    assert len(pred) == 34 and set(pred) == {"Good", "Medium", "Bad"}
+    assert proficiency.agreement(pred, truth) >= 0.6
+    assert (pred == truth).sum() >= 30                                  # the names follow severity too
+    for name, members in truth.groupby(pred):
+        assert members.value_counts().idxmax() == name
 
 
 @pytest.mark.slow
