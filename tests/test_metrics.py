@@ -201,6 +201,17 @@ def test_aggregate_sums_counts_and_averages_the_rest():
     assert agg == {"crashes": 7.0, "recoveries": 6.0, "pct_destab": 30.0, "mean_abs_theta_deg": 6.0}
 
 
+def test_aggregate_with_nan_trials_averages_the_others_and_never_sums_to_a_false_count():
+    pt = pd.DataFrame({"crashes": [1, np.nan, 4], "recoveries": [0, 3, 3], "pct_destab": [10, np.nan, 60],
+                       "pct_triggered": [np.nan] * 3}, index=pd.Index([0, 1, 2], name="trial"))
+    agg = aggregate(pt)
+    assert agg["pct_destab"] == 35.0                      # over the two trials that have a value
+    assert agg["recoveries"] == 6.0
+    assert math.isnan(agg["crashes"])                     # not 5: trial 1's crashes are unknown
+    assert math.isnan(agg["pct_triggered"])               # no trial has it
+    assert math.isnan(aggregate(pt[["crashes"]].iloc[:0])["crashes"])   # no trials: unknown, not 0
+
+
 def test_score_equation_2_by_hand():
     task = {"mean_abs_theta_deg": 12.0, "crashes": 3, "pct_destab": 20.0, "pct_anticip": 10.0,
             "recoveries": 4}
@@ -291,6 +302,39 @@ def test_pairing_by_index_and_mismatch_rejected():
     pd.testing.assert_series_equal(out["t_p"], paired_differences(assisted, solo)["t_p"])
     with pytest.raises(ValueError):
         paired_differences(assisted.iloc[:5], solo)
+
+
+def test_a_nan_trial_drops_out_of_that_metrics_pairs_only():
+    assisted, solo = _cells()
+    assisted.loc[1, "crashes"] = np.nan                   # trial 1 lacks an assisted value
+    solo.loc[4, "crashes"] = np.nan                       # trial 4 lacks a solo value
+    out = paired_differences(assisted, solo)
+    keep = [0, 2, 3, 5]
+    a, b = assisted.loc[keep, "crashes"].to_numpy(float), solo.loc[keep, "crashes"].to_numpy(float)
+    assert out.loc["crashes", "n"] == 4 and out.loc["rms_omega_deg_s", "n"] == 6
+    assert out.loc["crashes", "mean_assisted"] == pytest.approx(a.mean())   # over the same 4 pairs
+    assert out.loc["crashes", "mean_solo"] == pytest.approx(b.mean())
+    assert out.loc["crashes", "mean_diff"] == pytest.approx((a - b).mean())
+    assert out.loc["crashes", "t_p"] == pytest.approx(stats.ttest_rel(a, b).pvalue, rel=1e-12)
+    assert out.loc["crashes", "cohens_dz"] == pytest.approx(metrics.cohens_dz(a - b))
+    assert np.isfinite(out.loc["crashes", ["ci_low", "ci_high"]].astype(float)).all()
+    full = paired_differences(*_cells())
+    pd.testing.assert_series_equal(out.loc["rms_omega_deg_s"], full.loc["rms_omega_deg_s"])
+
+
+def test_a_metric_without_pairs_is_nan_with_its_reason():
+    assisted, solo = _cells()
+    assisted["crashes"] = np.nan
+    solo.loc[[0, 1, 2, 3, 4], "rms_omega_deg_s"] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = paired_differences(assisted, solo)
+    none, one = out.loc["crashes"], out.loc["rms_omega_deg_s"]
+    assert none["n"] == 0 and one["n"] == 1
+    assert all(math.isnan(none[c]) for c in ("mean_assisted", "mean_solo", "mean_diff", "t_p", "wilcoxon_p",
+                                             "cohens_dz", "ci_low", "ci_high"))
+    assert math.isnan(one["t_p"]) and "n < 2" in one["note"]
+    assert one["mean_diff"] == pytest.approx(70.0 - 77.0)
 
 
 def test_holm_known_example_and_nan():

@@ -202,11 +202,15 @@ def per_trial(frame: pd.DataFrame, definitions: str | Definitions = "paper",
 
 def aggregate(per_trial_df: pd.DataFrame) -> dict[str, float]:
     """Cell-level values, the paper's Table 1 convention: crashes and recoveries summed over the
-    trials, every other metric averaged over them."""
+    trials, every other metric averaged over them.
+
+    NaN (a metric a trial has no value for): an average is over the trials that have one; a sum
+    is NaN if any trial lacks its count, since a total over fewer trials would read as fewer
+    crashes; a metric no trial has is NaN (never 0)."""
     out = {}
     for col in per_trial_df.columns:
         x = per_trial_df[col].astype(float)
-        out[col] = float(x.sum()) if col in COUNT_METRICS else float(x.mean())
+        out[col] = float(x.sum(skipna=False) if len(x) else np.nan) if col in COUNT_METRICS else float(x.mean())
     return out
 
 
@@ -290,7 +294,10 @@ def paired_differences(assisted: pd.DataFrame, solo: pd.DataFrame, seed: int = 0
     t_p (paired two-tailed t-test, = scipy.stats.ttest_rel), wilcoxon_p (signed-rank,
     scipy.stats.wilcoxon defaults: zero differences dropped), cohens_dz, ci_low / ci_high
     (seeded bootstrap 95 % CI of mean_diff), n (pairs without NaN), note (why a p is NaN).
-    Rows: the metrics present in both frames, in `assisted`'s column order."""
+    Rows: the metrics present in both frames, in `assisted`'s column order.
+    A trial with NaN on either side drops out of that metric's pairs only, so every statistic of
+    the metric (the two means included) is over the same n pairs; with n < 2 the p-values are
+    NaN, with n = 0 every statistic is."""
     if not assisted.index.sort_values().equals(solo.index.sort_values()):
         raise ValueError("assisted and solo must contain the same trials (paired by index)")
     solo = solo.loc[assisted.index]
