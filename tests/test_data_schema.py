@@ -170,3 +170,66 @@ def test_names_follow_the_real_patterns():
     assert schema.parse_mars_name("2_rf_P8/") == ("rf_P8", 2)
     assert schema.parse_mars_trial(key) == 12
     assert schema.vip_trial_key("S26", 8) == "S26_T8"
+
+
+# --- files read in several blocks ----------------------------------------------------------------
+
+def long_rows(n: int = 400) -> list[str]:
+    """One trial of n rows (~60 bytes each): many blocks of `small_blocks`."""
+    return [f"{i * 0.02:.2f},3,5.0,0.0,0.0,0.1,1_co_P13,{KEY_A}" for i in range(n)]
+
+
+@pytest.fixture
+def small_blocks(monkeypatch):
+    monkeypatch.setattr(loaders, "BLOCK_BYTES", 1024)
+
+
+def test_a_file_read_in_many_blocks_equals_one_read_at_once(tmp_path, small_blocks):
+    rows = long_rows() + [r.replace("1_co_P13", "2_rf_P8/").replace(KEY_A, KEY_B) for r in long_rows(100)]
+    path = write(tmp_path, rows)
+    many = loaders.load(path)
+    loaders.BLOCK_BYTES = 16 << 20
+    pd.testing.assert_frame_equal(many, loaders.load(path), check_exact=True)
+    assert len(many) == 500 and many["subject"].astype(str).tolist()[-1] == "rf_P8"
+
+
+BAD_ROWS = {
+    "non_numeric": (lambda r: r.replace(",5.0,", ",abc,"), "column currentPosRoll: non-numeric value 'abc'"),
+    "nan": (lambda r: r.replace(",5.0,", ",nan,"), "column currentPosRoll: missing value"),
+    "empty_number": (lambda r: r.replace(",5.0,", ",,"), "column currentPosRoll: missing value"),
+    "phase": (lambda r: r.replace(",3,", ",2,", 1), "column trialPhase: unknown trialPhase 2"),
+    "people_name": (lambda r: r.replace("1_co_P13,", "co_P13,"), "column peopleName: 'co_P13' is not"),
+    "empty_people_name": (lambda r: r.replace("1_co_P13,", ","), "column peopleName: empty value"),
+    "empty_trial_key": (lambda r: r.replace(KEY_A, ""), "column peopleTrialKey: empty value"),
+    "trial_key": (lambda r: r.replace(KEY_A, "nokey"), "column peopleTrialKey: 'nokey' has no trial number"),
+    "too_few_fields": (lambda r: r.rsplit(",", 1)[0], "expected 8 fields, got 7"),
+    "too_many_fields": (lambda r: r + ",extra", "expected 8 fields, got 9"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BAD_ROWS))
+def test_a_malformed_row_in_a_later_block_is_reported_at_its_line(tmp_path, small_blocks, kind):
+    change, problem = BAD_ROWS[kind]
+    rows = long_rows()
+    rows[300] = change(rows[300])                                  # file line 302, block ~18
+    rows.insert(100, "")                                           # an empty line before it: line 303
+    path = write(tmp_path, rows)
+    msg = error_of(path)
+    assert msg.startswith(f"{path}: row 303") and problem in msg, msg
+
+
+def test_time_going_backwards_at_every_place_around_block_boundaries(tmp_path, small_blocks):
+    for i in range(280, 320):                                      # spans several 1-KB block boundaries
+        rows = long_rows()
+        rows[i] = rows[i].replace(f"{i * 0.02:.2f},", "0.01,", 1)
+        msg = error_of(write(tmp_path, rows))
+        assert f"row {i + 2}, column seconds" in msg and "backwards" in msg, (i, msg)
+
+
+def test_subject_missing_from_proficiency_file_after_an_empty_line(tmp_path):
+    rows = good_rows()
+    rows.insert(2, "")
+    prof = tmp_path / "overall_proficiency.csv"
+    prof.write_text("ppt_id,overall_proficiency\nco_P13,Good\n")
+    msg = error_of(write(tmp_path, rows), proficiency_path=prof)
+    assert "row 7, column peopleName" in msg and "rf_P8" in msg

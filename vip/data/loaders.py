@@ -9,10 +9,14 @@ Tidy frame, one row per logged sample, at the file's own rate (50 Hz MARS, 200 H
 Files are streamed with pyarrow in blocks (a 9.7-M-row MARS file never exists as one Python
 object per cell), so memory is about that of the tidy frame. Every problem raises `DataError`
 with one line naming the file, the row (1-based line number in the file, header = line 1) and
-the column, so a bad real file is fixed in one look.
+the column, so a bad real file is fixed in one look. Row numbers are counted in the file itself
+(`_file_line`), only once a problem is found: pyarrow skips empty lines and reports neither the
+row of a value it cannot parse nor that of a row with the wrong number of fields.
 """
 from __future__ import annotations
 
+import csv
+import io
 import os
 from pathlib import Path
 
@@ -56,23 +60,63 @@ def _check_columns(path, fmt: schema.FileFormat, header: list[str]) -> None:
             raise DataError(path, 1, col, f"missing column (expected {', '.join(fmt.columns)})")
 
 
-def _locate_non_numeric(path, column: str) -> tuple[int, str]:
-    """Slow path, only after pyarrow refused a block: the first cell of `column` that is not a number."""
-    offset = 0
-    for chunk in pd.read_csv(path, usecols=[column], dtype=str, keep_default_na=False, chunksize=1 << 20):
-        raw = chunk[column]
-        bad = pd.to_numeric(raw, errors="coerce").isna() & (raw.str.strip() != "") & \
-            ~raw.str.strip().str.lower().isin(("nan", "-nan", "na", "null"))
-        if bad.any():
-            i = int(np.flatnonzero(bad.to_numpy())[0])
-            return offset + i + 2, raw.iloc[i]
-        offset += len(chunk)
-    return -1, ""
+def _file_line(path, index: int) -> int:
+    """1-based file line of data row `index` (0-based, as pyarrow counts: empty lines skipped)."""
+    seen = -1
+    with open(path, "rb") as fh:
+        fh.readline()  # header
+        for line_no, line in enumerate(fh, start=2):
+            if line.rstrip(b"\r\n"):
+                seen += 1
+                if seen == index:
+                    return line_no
+    return line_no + 1 if seen >= 0 else 2
+
+
+_NULLS = frozenset(pacsv.ConvertOptions().null_values)
+
+
+def _is_number(s: str) -> bool:
+    if "_" in s or s != s.strip():
+        return False
+    try:
+        float(s)
+    except ValueError:
+        return False
+    return True
+
+
+def _first_bad_row(path, fmt: schema.FileFormat, start: int) -> DataError | None:
+    """Slow path, only after pyarrow refused a block: the first row from data row `start` on with
+    the wrong number of fields, a non-numeric value or a missing one in a numeric column."""
+    header = read_header(path)
+    numeric = [(header.index(c), c) for c in fmt.numeric_columns]
+    with open(path, "r", newline="") as fh:
+        fh.readline()
+        line_no, index = 1, -1
+        for raw in fh:
+            line_no += 1
+            if not raw.rstrip("\r\n"):
+                continue
+            index += 1
+            if index < start:
+                continue
+            fields = next(csv.reader(io.StringIO(raw)), [])
+            if len(fields) != len(header):
+                return DataError(path, line_no, None, f"expected {len(header)} fields, got {len(fields)}")
+            for i, col in numeric:
+                v = fields[i]
+                if v in _NULLS:
+                    return DataError(path, line_no, col, "missing value (NaN or empty)")
+                if not _is_number(v):
+                    return DataError(path, line_no, col, f"non-numeric value {v!r}")
+    return None
 
 
 def _blocks(path, fmt: schema.FileFormat):
     types = {c: pa.float64() for c in fmt.numeric_columns}
     types.update({"peopleName": pa.string(), "peopleTrialKey": pa.string()})
+    rows = 0
     try:
         reader = pacsv.open_csv(
             path,
@@ -85,12 +129,12 @@ def _blocks(path, fmt: schema.FileFormat):
                 batch = reader.read_next_batch()
             except StopIteration:
                 return
+            rows += batch.num_rows
             yield batch
     except pa.ArrowInvalid as err:
-        found = [(r, c, v) for c in fmt.numeric_columns for r, v in [_locate_non_numeric(path, c)] if r > 0]
-        if found:
-            row, col, value = min(found)
-            raise DataError(path, row, col, f"non-numeric value {value!r}") from None
+        bad = _first_bad_row(path, fmt, rows) or _first_bad_row(path, fmt, 0)
+        if bad is not None:
+            raise bad from None
         raise DataError(path, None, None, f"unreadable CSV ({str(err).splitlines()[0]})") from None
 
 
@@ -103,37 +147,39 @@ class _NameParser:
         self.names: dict[str, tuple[str, int]] = {}
         self.trials: dict[str, int] = {}
 
-    def name(self, s: str | None, row: int) -> tuple[str, int]:
+    def name(self, s: str | None, index: int) -> tuple[str, int]:
+        """`index`: the data row (0-based) of the string's first use, for an error's row."""
         if s in self.names:
             return self.names[s]
         if s is None or s == "":
-            raise DataError(self.path, row, "peopleName", "empty value")
+            raise DataError(self.path, _file_line(self.path, index), "peopleName", "empty value")
         if self.fmt is schema.VIP:
             out = (s.rstrip("/"), 1)
         else:
             parsed = schema.parse_mars_name(s)
             if parsed is None:
-                raise DataError(self.path, row, "peopleName",
+                raise DataError(self.path, _file_line(self.path, index), "peopleName",
                                 f"{s!r} is not '<day>_<id>' (e.g. 1_co_P13 or 2_rf_P8/)")
             out = parsed
         self.names[s] = out
         return out
 
-    def trial(self, s: str | None, row: int) -> int:
+    def trial(self, s: str | None, index: int) -> int:
         if s in self.trials:
             return self.trials[s]
         if s is None or s == "":
-            raise DataError(self.path, row, "peopleTrialKey", "empty value")
+            raise DataError(self.path, _file_line(self.path, index), "peopleTrialKey", "empty value")
         t = schema.parse_vip_trial(s) if self.fmt is schema.VIP else schema.parse_mars_trial(s)
         if t is None:
-            raise DataError(self.path, row, "peopleTrialKey", f"{s!r} has no trial number")
+            raise DataError(self.path, _file_line(self.path, index), "peopleTrialKey",
+                            f"{s!r} has no trial number")
         self.trials[s] = t
         return t
 
 
 def _codes(arr: pa.ChunkedArray | pa.Array):
     """Dictionary-encode a string column: (codes, unique values)."""
-    enc = pacompute.dictionary_encode(arr)
+    enc = pacompute.dictionary_encode(arr, null_encoding="encode")  # an empty cell is a value (None)
     if isinstance(enc, pa.ChunkedArray):
         enc = enc.combine_chunks()
     return enc.indices.to_numpy(zero_copy_only=False), enc.dictionary.to_pylist()
@@ -158,26 +204,25 @@ def load(path, fmt: str | schema.FileFormat | None = None, proficiency_path=None
         n = batch.num_rows
         if n == 0:
             continue
-        line0 = offset + 2  # file line of the batch's first row
         num = {c: batch.column(c).to_numpy(zero_copy_only=False).astype(float)
                for c in fmt.numeric_columns}
         for c in fmt.numeric_columns:
             bad = np.flatnonzero(np.isnan(num[c]))
             if bad.size:
-                raise DataError(path, line0 + int(bad[0]), c, "missing value (NaN or empty)")
+                raise DataError(path, _file_line(path, offset + int(bad[0])), c, "missing value (NaN or empty)")
         phase = num["trialPhase"]
         bad = np.flatnonzero(~np.isin(phase, schema.PHASES))
         if bad.size:
-            raise DataError(path, line0 + int(bad[0]), "trialPhase",
+            raise DataError(path, _file_line(path, offset + int(bad[0])), "trialPhase",
                             f"unknown trialPhase {phase[bad[0]]:g} (expected 1, 3 or 4)")
         name_codes, name_vals = _codes(batch.column("peopleName"))
         key_codes, key_vals = _codes(batch.column("peopleTrialKey"))
         first_row = {}
         for arr, col in ((name_codes, "peopleName"), (key_codes, "peopleTrialKey")):
             u, idx = np.unique(arr, return_index=True)
-            first_row[col] = dict(zip(u.tolist(), (line0 + idx).tolist()))
-        parsed = [names.name(v, first_row["peopleName"].get(i, line0)) for i, v in enumerate(name_vals)]
-        trials = np.array([names.trial(v, first_row["peopleTrialKey"].get(i, line0))
+            first_row[col] = dict(zip(u.tolist(), (offset + idx).tolist()))
+        parsed = [names.name(v, first_row["peopleName"].get(i, offset)) for i, v in enumerate(name_vals)]
+        trials = np.array([names.trial(v, first_row["peopleTrialKey"].get(i, offset))
                            for i, v in enumerate(key_vals)], dtype=np.int16)
         keys = np.asarray(key_vals, dtype=object)[key_codes]
         t = num["seconds"]
@@ -190,7 +235,7 @@ def load(path, fmt: str | schema.FileFormat | None = None, proficiency_path=None
         back = np.flatnonzero(same & (t < prev_t))
         if back.size:
             i = int(back[0])
-            raise DataError(path, line0 + i, "seconds",
+            raise DataError(path, _file_line(path, offset + i), "seconds",
                             f"time goes backwards inside trial {keys[i]} ({prev_t[i]:g} -> {t[i]:g})")
         last_key, last_t = keys[-1], t[-1]
         subj = np.asarray([p[0] for p in parsed], dtype=object)[name_codes]
@@ -240,7 +285,7 @@ def attach_proficiency(frame: pd.DataFrame, proficiency_path, data_path) -> pd.D
     missing = [s for s in subjects if s not in levels.index]
     if missing:
         s = missing[0]
-        row = int(np.flatnonzero((frame["subject"] == s).to_numpy())[0]) + 2
+        row = _file_line(data_path, int(np.flatnonzero((frame["subject"] == s).to_numpy())[0]))
         raise DataError(data_path, row, "peopleName",
                         f"subject {s} is not in proficiency file {proficiency_path}")
     frame = frame.copy()
