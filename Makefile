@@ -65,8 +65,8 @@ test: setup ## the fast test suite
 test-slow: setup ## the slow tests too (training at real budgets, full sweeps)
 	$(PY) -m pytest -q -m "slow or not slow"
 
-test-server: setup ## the tracking-server test (needs PostgreSQL: apt-get install -y postgresql)
-	$(PY) -m pytest -q -m server tests/test_scale_out.py
+test-server: setup ## the tracking-server test (needs PostgreSQL: apt-get install -y postgresql); a skip fails
+	$(PY) -m pytest -q -rs --fail-on-skip -m server tests/test_scale_out.py
 
 server: setup ## MLflow tracking server (PostgreSQL backend, artifacts in outputs/) on http://127.0.0.1:5000
 	$(PY) -m vip.server start --root outputs --port 5000
@@ -81,9 +81,11 @@ hitl-sim: setup ## the human-subject study without people: 4 synthetic participa
 play: setup ## interactive VIP for a person (joystick or arrow keys)
 	$(PY) -m vip.play
 
-bench: setup ## benchmarks: engine (wall vs network forward time), data generation
+bench: setup ## benchmarks: engine (wall vs network forward time), data generation, per-cell analysis, real-clock loop
 	$(PY) benchmarks/engine.py
 	$(PY) benchmarks/data_generation.py
+	$(PY) benchmarks/analysis.py
+	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) benchmarks/play.py
 
 ui: setup ## MLflow UI on http://127.0.0.1:5000 for this store
 	MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false $(VENV)/bin/mlflow ui --backend-store-uri sqlite:///outputs/mlflow.db --host 127.0.0.1 --port 5000 --workers 1

@@ -1,7 +1,7 @@
 """Clocks for the real-time loop: the wall clock for people, a simulated one for tests and
 simulated sessions.
 
-Why injectable: the physics is locked to the clock (200 steps per second of clock time), so a
+Why injectable: the physics is locked to the clock (200 · time_scale steps per clock second), so a
 test of that lock, or a whole simulated study, must be able to run a 30-s trial in well under
 30 s. `FakeClock` only advances when the loop sleeps, optionally overshooting each sleep by a
 random amount to imitate slow frames and OS scheduling.
