@@ -210,7 +210,10 @@ def aggregate(per_trial_df: pd.DataFrame) -> dict[str, float]:
     out = {}
     for col in per_trial_df.columns:
         x = per_trial_df[col].astype(float)
-        out[col] = float(x.sum(skipna=False) if len(x) else np.nan) if col in COUNT_METRICS else float(x.mean())
+        if col in COUNT_METRICS:
+            out[col] = float(x.sum(skipna=False)) if len(x) else float("nan")
+        else:
+            out[col] = float(x.mean())
     return out
 
 
