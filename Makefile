@@ -4,6 +4,11 @@ PYTHON ?= python3.11
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PROFILE ?= quick
+# trials per grid cell: 30 in the paper profile (trials pair across cells, so trials 0–2 are the
+# paper's 3-trial study); 10 in quick, the fewest at which a paired test across 6 pilots means much
+GRID_TRIALS_paper := 30
+GRID_TRIALS_quick := 10
+GRID_TRIALS ?= $(GRID_TRIALS_$(PROFILE))
 # synthetic population: full (34 + 31 people, ~40 s) or quick (a few people, for tests)
 DATA_SIZE ?= full
 MARS_DATA := outputs/data/mars/data_all.csv
@@ -11,7 +16,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-12)
 export MLFLOW_DISABLE_TELEMETRY := true
 
 .DEFAULT_GOAL := help
-.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report models pilots grid grid-full report clean
+.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report models pilots grid grid-full sensitivity report clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
@@ -46,18 +51,21 @@ models: data ## train and register the DL zoo, the five RL/imitation assistants,
 pilots: models ## pick the MARS twins by k-means, train the VIP twins and the Good assistant instance
 	$(PY) -m vip.select_pilots --profile $(PROFILE)
 
-grid: ## the digital-twins study: 6 pilots × (21 assistants + solo), 3 × 30-s trials per cell
-	$(PY) -m vip.run -m experiment=digital_twins
+grid: ## the digital-twins study: 6 pilots × (21 assistants + solo), GRID_TRIALS × 30-s trials per cell
+	$(PY) -m vip.run -m experiment=digital_twins trial.n_trials=$(GRID_TRIALS)
+
+sensitivity: ## the answer under 11 pilot-response rules: 6 twins × 9 assistants, 10 trials per cell
+	$(PY) -m vip.run -m experiment=digital_twins_sensitivity
 
 grid-full: ## the appendix grid (26 assistants): trains the five extra DL assistants, then runs it
 	$(PY) -m vip.train -m experiment=dl_zoo_extra profile=$(PROFILE)
 	$(PY) -m vip.train model=dl/mlp model.subset=good model.window_s=0 profile=$(PROFILE)
-	$(PY) -m vip.run -m experiment=digital_twins_full
+	$(PY) -m vip.run -m experiment=digital_twins_full trial.n_trials=$(GRID_TRIALS)
 
 report: ## Table 1, Table 3, statistics, ranking and figures from the MLflow store → outputs/reports/
 	$(PY) -m vip.report
 
-reproduce: setup data models pilots grid report ## the main job end to end (PROFILE=quick|paper), each step skipping what is built
+reproduce: setup data models pilots grid sensitivity report ## the main job end to end (PROFILE=quick|paper), each step skipping what is built
 
 test: setup ## the fast test suite
 	$(PY) -m pytest -q

@@ -1,8 +1,11 @@
 # @package _global_
 # The digital-twins study (paper §5.1): 6 pilots × (21 assistants + the solo baseline) = 132 cells,
-# 3 × 30-s trials per cell, the GRU crash predictor gating suggestions, 2 joblib workers.
-#   python -m vip.run -m experiment=digital_twins          (make grid)
-#   python -m vip.run -m experiment=digital_twins trial.n_trials=30
+# 30 × 30-s trials per cell (trials 0–2 are the paper's 3-trial study: trials pair across cells by
+# index), the GRU crash predictor gating suggestions, REF's pilot-response rule (trial.follow=ref,
+# the default), 2 joblib workers, in the MLflow experiment `digital_twins`.
+#   python -m vip.run -m experiment=digital_twins                      (make grid PROFILE=paper)
+#   python -m vip.run -m experiment=digital_twins trial.n_trials=10    (make grid, quick)
+#   python -m vip.run -m experiment=digital_twins trial.follow=lagged  (a physics-time rule)
 # Trial i of every cell of a pilot shares its seed, so assisted and solo trials pair.
 #
 # The cells run as 2 cell groups (one job per worker), each all 6 pilots × half of the assistants:
@@ -16,10 +19,11 @@ defaults:
 
 experiment_name: digital_twins
 trial:
-  n_trials: 3
+  n_trials: 30
   duration_s: 30.0
   seed: 0
 tracking:
+  experiment: digital_twins
   log_plots: false             # phase plots are drawn by the report from the stored trial logs
 pilots: [good_vip, med_vip, bad_vip, good_mars, med_mars, bad_mars]
 
