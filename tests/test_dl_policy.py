@@ -136,8 +136,9 @@ def test_unregistered_model_fails_at_once_with_the_train_command(store):
         dl_policy("models:/vip-twin-bad-vip@bad_vip")
 
 
-def test_tiny_training_run_through_vip_train(store, tmp_path):
-    """Compose `python -m vip.train model=dl/mlp ...` and run it on a small MARS-format file."""
+def test_tiny_training_run_through_vip_train(store, tmp_path, monkeypatch):
+    """Compose `python -m vip.train model=dl/mlp ...` and run it on a small MARS-format file; a
+    rerun skips it, unless the model was stored in another format (as pickled models were)."""
     import sys
 
     from hydra import compose, initialize_config_dir
@@ -168,6 +169,10 @@ def test_tiny_training_run_through_vip_train(store, tmp_path):
     assert pol.window_samples == 6 and pol.sample_rate_hz == 50.0
     mv = registry.resolve("vip-dl-mlp-good_med_bad-w0.1-mars")
     assert mv.tags["train_command"].startswith("python -m vip.train model=dl/mlp model.subset=good_med_bad")
+    assert "skipped" in train.train(cfg)
+    monkeypatch.setattr("vip.models.store.FORMAT", 0)  # the run above stands for an older format
+    again = train.train(cfg)
+    assert "skipped" not in again and int(again["version"]) == int(mv.version) + 1
 
 
 def test_pilot_selection_labels_clusters_by_the_papers_rule_and_picks_matching_subsets():

@@ -147,12 +147,12 @@ def _register_sb3(algo, name):
 
     from vip.envs import BalanceEnv
     from vip.policies.rl import sb3_class
-    from vip.training.rl import register
+    from vip.registry import log_sb3
 
     model = sb3_class(algo)("MlpPolicy", BalanceEnv(), seed=0, device="cpu",
                             policy_kwargs={"net_arch": [32, 32]}, learning_starts=10)
     with mlflow.start_run():
-        register(model, {"name": name, "algo": "sac" if algo == "sac" else "ddpg", "registered_name": name}, "quick")
+        log_sb3(model, {"algo": "sac" if algo == "sac" else "ddpg", "registered_name": name}, "quick")
 
 
 @pytest.mark.slow

@@ -9,8 +9,9 @@ from hydra import compose, initialize_config_dir
 from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
-from vip import tracking
+from vip import registry, tracking
 from vip.config import ConfigError, build_policy
+from vip.models import store as model_store
 from vip.policies.base import StatelessPolicy
 from vip.policies.rl import observation
 from vip.registry import ModelNotRegistered
@@ -92,8 +93,9 @@ def test_train_register_load_identical_actions(store, kind):
         assert steps == sorted(steps) and len(steps) == figures["train_episodes"]
     else:
         assert "bc/test_mse" in data.metrics
-    arts = [a.path for a in client.list_artifacts(run.info.run_id, "sb3")]
-    assert arts == [f"sb3/{kind}.zip"]
+    with registry.model_files(f"models:/vip-rl-{kind}@quick") as (mv, local):  # stored without pickles
+        assert mv.run_id == run.info.run_id and model_store.pickled_parts(local) == []
+        assert model_store.read_sb3_spec(model_store.spec_file(local).parent)["kind"] == kind
     # An external zip with the same contract gives the same actions.
     zip_path = store["tmp"] / f"{kind}_external.zip"
     model.save(str(zip_path))

@@ -12,7 +12,7 @@ the person's direction, −model_action (REF's study notebook, for every model k
 By kind (`study.assistants.<key>.kind`):
 * rl (SAC, DDPG, SAC-BC, DDPG-BC): behaviour cloning of the SB3 actor on (obs [cos θ, sin θ, ω]
   of the newest window row → target), MSE, the optimiser and budget of `bc` in conf/finetune.yaml;
-  loaded from and re-registered through `vip.policies.rl` / `vip.training.rl`.
+  rebuilt trainable from its stored state dicts and re-registered through `vip.registry`.
 * sac_airl: further AIRL rounds (imitation) with the loaded SAC as generator and a fresh shaped
   reward net; demonstrations are the samples with next states from one env step with the target
   action (REF). `airl` in conf/finetune.yaml.
@@ -204,54 +204,32 @@ def _fit_pd(entry, data, t, cfg):
     return after, figures, register
 
 
-class PDGains:
-    """pyfunc body of a registered PD assistant: predict(obs [θ, ω] (N, 2)) → d (N,)."""
-
-    def __init__(self, kp: float, kd: float):
-        self.kp, self.kd = kp, kd
-
-    def predict(self, context, model_input, params=None):
-        x = np.asarray(model_input, float).reshape(-1, 2)
-        return np.clip(-(self.kp * x[:, 0] + self.kd * x[:, 1]), -1.0, 1.0)
-
-
 def _register_pd(name: str, kp: float, kd: float):
-    import mlflow
-    import mlflow.pyfunc
     from mlflow.tracking import MlflowClient
 
-    class _PD(PDGains, mlflow.pyfunc.PythonModel):
-        pass
+    from vip import registry
 
-    info = mlflow.pyfunc.log_model(name="model", python_model=_PD(kp, kd), registered_model_name=name,
-                                   pip_requirements=["numpy"], metadata={"kind": "pd"})
+    mv = registry.log_pd(name, kp, kd)
     client = MlflowClient()
-    version = str(info.registered_model_version)
-    client.set_model_version_tag(name, version, "kp", repr(kp))
-    client.set_model_version_tag(name, version, "kd", repr(kd))
-    return client.get_model_version(name, version)
+    client.set_model_version_tag(name, str(mv.version), "kp", repr(kp))
+    client.set_model_version_tag(name, str(mv.version), "kd", repr(kd))
+    return client.get_model_version(name, str(mv.version))
 
 
 def _rl_model(entry, lr_override: float | None = None, env=None):
-    """(SB3 model, its algo, its training kind) of a registered RL assistant (full model, trainable)."""
-    try:
-        import mlflow
-        from mlflow.models import Model
+    """(SB3 model, its algo, its training kind) of a registered RL assistant, rebuilt trainable
+    from its stored spec and state dicts (vip.models.store; nothing unpickled)."""
+    from vip.models import store
+    from vip.registry import model_files
 
-        from vip.policies.rl import ZIP_ARTIFACT, sb3_class
-        from vip.registry import resolve
-    except ImportError as e:  # pragma: no cover - depends on the RL module landing
-        raise ConfigError(f"fine-tuning RL assistants needs vip.policies.rl ({e})") from None
-    uri = str(entry["policy"]["model"])
-    mv = resolve(uri, "python -m vip.train model=rl/<kind>")
-    local = Path(mlflow.artifacts.download_artifacts(artifact_uri=f"models:/{mv.name}/{mv.version}"))
-    meta = Model.load(str(local / "MLmodel"))
-    zip_rel = meta.flavors["python_function"]["artifacts"][ZIP_ARTIFACT]["path"]
-    algo = meta.metadata["algo"]
-    lr = 0.0 if lr_override is None else float(lr_override)
-    model = sb3_class(algo).load(str(local / zip_rel), env=env, device="cpu",
-                                 custom_objects={"learning_rate": lr, "lr_schedule": lambda _: lr})
-    return model, algo, meta.metadata.get("kind", algo)
+    with model_files(str(entry["policy"]["model"]), "python -m vip.train model=rl/<kind>") as (_, local):
+        spec_file = store.spec_file(local)
+        if spec_file.name != store.SB3_SPEC:
+            raise ConfigError(f"policy.model={entry['policy']['model']} is not an SB3 assistant ({spec_file.name})")
+        spec_dir = spec_file.parent
+        spec = store.read_sb3_spec(spec_dir)
+        model = store.load_sb3_algorithm(spec_dir, env=env, learning_rate=0.0 if lr_override is None else lr_override)
+    return model, spec["algo"], spec["kind"]
 
 
 def _rl_obs(window: np.ndarray) -> np.ndarray:
@@ -300,9 +278,9 @@ def _fit_rl(entry, data, t, cfg):
 
 
 def _register_rl(model, name: str, kind: str):
-    from vip.training.rl import register
+    from vip.registry import log_sb3
 
-    return register(model, {"name": name.replace("/", "_"), "algo": kind, "registered_name": name}, ALIAS)
+    return log_sb3(model, {"algo": kind, "registered_name": name}, ALIAS)
 
 
 def _fit_airl(entry, data, t, cfg):

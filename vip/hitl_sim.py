@@ -162,10 +162,11 @@ def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     from vip.config import ConfigError
+    from vip.registry import ModelNotRegistered
 
     try:
         simulate_study(sys.argv[1:] if argv is None else argv)
-    except (ConfigError, ValueError) as e:
+    except (ConfigError, ValueError, ModelNotRegistered) as e:
         print(f"vip.hitl_sim: error: {e}", file=sys.stderr)
         raise SystemExit(2)
 

@@ -1,21 +1,37 @@
 """Model registry: log trained models, find them by name and alias, load them for the engine.
 
 Configs name models as `models:/<name>@<alias>` (or a bare registered name: newest version).
-A run whose model is missing fails at once with the command that trains it.
+A run whose model is missing fails at once with the command that trains it. Models are stored
+without pickles (vip.models.store: architecture + weights, SB3 spec + state dicts, PD gains), and
+a version whose files hold a pickle — every model logged before this format — is refused with
+one line (`PickledModel`) before anything of it is loaded.
 """
 from __future__ import annotations
 
+import tempfile
+from contextlib import contextmanager
 from functools import lru_cache
+from pathlib import Path
 
 import mlflow
+import numpy as np
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
+from vip.models import store
+
 TORCH_REQUIREMENTS = ["torch==2.13.0"]
+SB3_REQUIREMENTS = ["stable-baselines3==2.2.1", "gymnasium==0.29.1", *TORCH_REQUIREMENTS]
 
 
 class ModelNotRegistered(RuntimeError):
     """The named model (or alias) is not in the registry of the current tracking store."""
+
+
+class PickledModel(ModelNotRegistered):
+    """The version's files would run pickled code to load (or are not in vip's format). A kind
+    of ModelNotRegistered: every entry point reports it the same way (one line, exit 2), and
+    the remedy is the same — train the model again."""
 
 
 def parse(uri_or_name: str) -> tuple[str, str | None, str | None]:
@@ -54,27 +70,146 @@ def set_alias(name: str, alias: str, version: str | int) -> None:
     MlflowClient().set_registered_model_alias(name, alias, str(version))
 
 
-def log_torch(module, registered_name: str, artifact_name: str = "model"):
-    """Log a torch module (pickled, so it loads back as the same class) and register it.
+def _log(files: Path, registered_name: str, example: np.ndarray, output: np.ndarray,
+         pip_requirements: list[str], metadata: dict):
+    """Log a model directory (vip.models.store) as a pyfunc whose loader is vip.models.store —
+    no pickled python_model — with a signature and an input example, and register it."""
+    from mlflow.models import infer_signature
 
-    Must be called inside an active run. Returns the new ModelVersion."""
-    info = mlflow.pytorch.log_model(module, name=artifact_name, serialization_format="pickle",
-                                    pip_requirements=TORCH_REQUIREMENTS,
-                                    registered_model_name=registered_name)
+    info = mlflow.pyfunc.log_model(name="model", loader_module="vip.models.store", data_path=str(files),
+                                   signature=infer_signature(example, output), input_example=example,
+                                   pip_requirements=pip_requirements, registered_model_name=registered_name,
+                                   metadata={"vip_format": store.FORMAT, **metadata})
     return MlflowClient().get_model_version(registered_name, str(info.registered_model_version))
 
 
-@lru_cache(maxsize=64)
-def _load_torch_version(name: str, version: str, registry_uri: str):
-    module = mlflow.pytorch.load_model(f"models:/{name}/{version}", map_location="cpu")
+def log_torch(module, registered_name: str):
+    """Log a network as architecture + weights (vip.models.store) and register it.
+
+    Must be called inside an active run. Returns the new ModelVersion."""
+    import torch
+
+    was_training = module.training
     module.eval()
-    return module
+    example = store.network_example(module)
+    with torch.no_grad():
+        output = module(torch.from_numpy(example)).numpy().astype(np.float64)  # what predict returns
+    module.train(was_training)
+    with tempfile.TemporaryDirectory() as tmp:
+        files = store.save_network(module, Path(tmp) / "network")
+        return _log(files, registered_name, example, output, TORCH_REQUIREMENTS,
+                    {"kind": "network", "class": type(module).__name__})
+
+
+def log_sb3(model, m, profile: str):
+    """Log an SB3 assistant as its spec + state dicts (vip.models.store) and register it as
+    `m["registered_name"]` (training kind `m["algo"]`) with alias `profile`. Inside an active run."""
+    rng = np.random.default_rng(0)
+    theta, omega = rng.uniform(-0.5, 0.5, 4), rng.uniform(-2.0, 2.0, 4)
+    example = np.stack([np.cos(theta), np.sin(theta), omega], axis=1).astype(np.float32)  # [cos θ, sin θ, ω]
+    output, _ = model.predict(example, deterministic=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        files = store.save_sb3(model, Path(tmp) / "sb3", kind=m["algo"])
+        spec = store.read_sb3_spec(files)
+        mv = _log(files, m["registered_name"], example, np.asarray(output, np.float64)[:, 0], SB3_REQUIREMENTS,
+                  {"kind": spec["kind"], "algo": spec["algo"]})
+    set_alias(m["registered_name"], profile, mv.version)
+    return mv
+
+
+def log_pd(registered_name: str, kp: float, kd: float):
+    """Log a PD assistant's gains (vip.models.store) and register them. Inside an active run."""
+    example = np.array([[0.1, 0.0], [-0.2, 0.5]])  # [θ, ω] (rad, rad/s)
+    with tempfile.TemporaryDirectory() as tmp:
+        files = store.save_pd(kp, kd, Path(tmp) / "pd")
+        return _log(files, registered_name, example, store.pd_action({"kp": kp, "kd": kd}, example), ["numpy"],
+                    {"kind": "pd"})
+
+
+def _refusal(local: Path) -> str | None:
+    """Why a downloaded version must not be loaded (None: it may)."""
+    parts = store.pickled_parts(local)
+    if parts:
+        more = f", +{len(parts) - 3} more" if len(parts) > 3 else ""
+        return f"holds pickled code ({', '.join(parts[:3])}{more})"
+    if store.spec_file(local) is None:
+        return f"is not in vip's model format (no {', '.join(store.SPECS)})"
+    return None
+
+
+class _Refused(Exception):
+    """A reason to refuse a version; `load` words it with the version and the train command."""
+
+
+def _refused(mv, reason: str, train_command: str | None) -> PickledModel:
+    return PickledModel(f"models:/{mv.name}/{mv.version} {reason}; retrain with `make models`"
+                        + (f" (or `{train_command}`)" if train_command else ""))
+
+
+@contextmanager
+def _download(name: str, version: str):
+    with tempfile.TemporaryDirectory() as tmp:
+        yield Path(mlflow.artifacts.download_artifacts(artifact_uri=f"models:/{name}/{version}", dst_path=tmp))
+
+
+@contextmanager
+def model_files(uri_or_name: str, train_command: str | None = None):
+    """(ModelVersion, local directory) of a registered model's files, checked to hold nothing
+    pickled (else PickledModel); the directory is deleted on exit."""
+    mv = resolve(uri_or_name, train_command)
+    with _download(mv.name, str(mv.version)) as local:
+        reason = _refusal(local)
+        if reason:
+            raise _refused(mv, reason, train_command)
+        yield mv, local
+
+
+@lru_cache(maxsize=128)
+def _load_version(name: str, version: str, registry_uri: str):
+    with _download(name, version) as local:
+        reason = _refusal(local)
+        if reason:
+            raise _Refused(reason)
+        try:
+            return store.load(local)[1]
+        except store.ModelFormatError as e:
+            raise _Refused(f"cannot be rebuilt ({e})") from None
+
+
+def load(uri_or_name: str, train_command: str | None = None):
+    """A registered model rebuilt from its files (cached per process and version): a network in
+    eval mode, an SB3 policy, or a PD assistant's gains. Missing → ModelNotRegistered; pickled
+    or not rebuildable → PickledModel; both one line naming `train_command`."""
+    mv = resolve(uri_or_name, train_command)
+    try:
+        return _load_version(mv.name, str(mv.version), mlflow.get_registry_uri())
+    except _Refused as e:
+        raise _refused(mv, str(e), train_command) from None
 
 
 def load_torch(uri_or_name: str, train_command: str | None = None):
-    """Load a registered torch module in eval mode (cached per process and version)."""
+    """A registered network in eval mode (see `load`)."""
+    import torch
+
+    module = load(uri_or_name, train_command)
+    if not isinstance(module, torch.nn.Module):
+        raise ValueError(f"model '{uri_or_name}' is not a network but a {type(module).__name__}")
+    return module
+
+
+@lru_cache(maxsize=256)
+def _refusal_of(name: str, version: str, registry_uri: str) -> str | None:
+    with _download(name, version) as local:
+        return _refusal(local)
+
+
+def check(uri_or_name: str, train_command: str | None = None) -> None:
+    """Before anything runs: ModelNotRegistered if missing, PickledModel if its files hold a
+    pickle (read, never unpickled; the model itself is not built here)."""
     mv = resolve(uri_or_name, train_command)
-    return _load_torch_version(mv.name, str(mv.version), mlflow.get_registry_uri())
+    reason = _refusal_of(mv.name, str(mv.version), mlflow.get_registry_uri())
+    if reason:
+        raise _refused(mv, reason, train_command)
 
 
 def resolved_version(uri_or_name: str) -> str:

@@ -357,7 +357,7 @@ class ModelCheck:
         return rc
 
     def check(self) -> None:
-        """Fail before anything runs if a named model is not in the registry."""
+        """Fail before anything runs if a named model is not in the registry (or is pickled)."""
         if not self.refs or self.tracking is None:
             return
         from vip import registry, tracking
@@ -365,7 +365,7 @@ class ModelCheck:
         tracking.prepare_store(self.tracking)
         for model, hint in self.refs.items():
             try:
-                registry.resolve(model, hint)
+                registry.check(model, hint)
             except registry.ModelNotRegistered as e:
                 fail("vip.run", str(e))
 

@@ -639,4 +639,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from vip.registry import ModelNotRegistered
+
+    try:
+        sys.exit(main())
+    except ModelNotRegistered as e:  # a missing or pickled model: one line, as the other entry points
+        print(f"vip.select_pilots: error: {e}", file=sys.stderr)
+        sys.exit(2)

@@ -12,8 +12,9 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from vip.cli import run_app
+from vip.cli import fail, run_app
 from vip.config import ConfigError, resolve_target, to_container
+from vip.models import store
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 PROFILES = ("quick", "paper")
@@ -54,8 +55,9 @@ def train(cfg: DictConfig) -> dict:
     exp_id = tracking.prepare_store(c["tracking"])
     parent = os.environ.get(tracking.PARENT_ENV)
     trainer = resolve_target(c["model"]["trainer"], "model.trainer")
+    # the storage format too: a model stored in an older format (pickled) is retrained, not skipped
     key = tracking.resume_key({**{k: c.get(k) for k in ("model", "data", "physics", "profile", "seed")},
-                               "data_files": data_fingerprint(c.get("data") or {})})
+                               "data_files": data_fingerprint(c.get("data") or {}), "model_format": store.FORMAT})
     name = c["model"]["name"]
     if not c.get("force", False):
         done = tracking.finished_run_with_key(exp_id, key)
@@ -75,6 +77,10 @@ def train(cfg: DictConfig) -> dict:
             mlflow.set_tag("vip.error", f"{type(e).__name__}: {e}"[:5000])
             mlflow.end_run("FAILED")
             if parent is None:
+                from vip.registry import ModelNotRegistered
+
+                if isinstance(e, ModelNotRegistered):  # a missing or pickled model.init_from: one line
+                    fail("vip.train", str(e))
                 raise
             print(f"[vip] train/{c['model']['name']}: FAILED: {e}", file=sys.stderr)
             return {"failed": str(e)}

@@ -9,7 +9,7 @@ The z-score statistics of the three continuous features live inside the module a
 once from the training windows (`fit_normalization`); the 0/1 destabilizing flag is passed raw
 (mean 0, std 1). Keeping the statistics with the weights is what removes REF's input bugs: the
 caller never converts units or scales anything, so there is no radians→degrees factor to apply
-to the wrong column and no separately pickled statistics to pair with the wrong model.
+to the wrong column and no separately stored statistics to pair with the wrong model.
 """
 from __future__ import annotations
 
@@ -40,6 +40,13 @@ class CrashGRU(nn.Module):
         self.sample_rate_hz = float(sample_rate_hz)
         self.window_s = float(window_s)
         self.horizon_s = float(horizon_s)
+
+    def architecture(self) -> dict:
+        """The constructor's keyword arguments that rebuild this network (weights aside): what
+        vip.models.store keeps instead of a pickled module."""
+        return {"hidden": self.gru.hidden_size, "layers": self.gru.num_layers, "dropout": self.dropout.p,
+                "dense": self.dense.out_features, "sample_rate_hz": self.sample_rate_hz,
+                "window_s": self.window_s, "horizon_s": self.horizon_s}
 
     @torch.no_grad()
     def fit_normalization(self, windows: np.ndarray) -> None:

@@ -163,6 +163,13 @@ class DeflectionRegressor(nn.Module):
         zt = (tn.unsqueeze(-1) - mu) * torch.exp(-log_sigma)
         return -(torch.logsumexp(logw - log_sigma - 0.5 * zt ** 2, dim=-1)).mean()
 
+    def architecture(self) -> dict:
+        """The constructor's keyword arguments that rebuild this network (weights aside): what
+        vip.models.store keeps instead of a pickled module. Subclasses add their layer sizes."""
+        return {"sample_rate_hz": self.sample_rate_hz, "window_s": self.window_s, "future_s": self.future_s,
+                "subset": self.subset, "source": self.source, "residual": self.residual, "head": self.head,
+                "n_components": self.n_components}
+
     def describe(self) -> dict:
         return {"arch": self.arch, "sample_rate_hz": self.sample_rate_hz, "window_s": self.window_s,
                 "future_s": self.future_s, "n_steps": self.n_steps, "subset": self.subset,

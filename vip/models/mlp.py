@@ -19,8 +19,13 @@ class MLPRegressor(DeflectionRegressor):
                  subset: str = "", source: str = "", residual: bool = True,
                  head: str = "point", n_components: int = 5):
         super().__init__(sample_rate_hz, window_s, future_s, subset, source, residual, head, n_components)
+        self.hidden = [int(h) for h in hidden]
+        self.activation = activation
         self.hidden_layers = fc_stack(N_FEATURES * self.n_steps, list(hidden), activation)
         self.output_layer = nn.Linear(list(hidden)[-1] if hidden else N_FEATURES * self.n_steps, self.n_outputs)
+
+    def architecture(self) -> dict:
+        return {"hidden": self.hidden, "activation": self.activation, **super().architecture()}
 
     def core(self, z: torch.Tensor) -> torch.Tensor:
         h = z.reshape(z.shape[0], -1)

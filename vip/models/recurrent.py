@@ -26,11 +26,17 @@ class RecurrentRegressor(DeflectionRegressor):
             raise ValueError(f"cell={cell!r}: expected one of {', '.join(CELLS)}")
         super().__init__(sample_rate_hz, window_s, future_s, subset, source, residual, head, n_components)
         self.arch = cell
+        self.hidden_size, self.num_layers, self.dropout = int(hidden_size), int(num_layers), float(dropout)
+        self.fc, self.activation = [int(w) for w in fc], activation
         kwargs = {"nonlinearity": activation} if cell == "rnn" else {}
         setattr(self, cell, CELLS[cell](N_FEATURES, hidden_size, num_layers=num_layers, batch_first=True,
                                         dropout=dropout if num_layers > 1 else 0.0, **kwargs))
         self.hidden_layers = fc_stack(hidden_size, list(fc), activation, dropout)
         self.output_layer = nn.Linear(list(fc)[-1] if fc else hidden_size, self.n_outputs)
+
+    def architecture(self) -> dict:
+        return {"cell": self.arch, "hidden_size": self.hidden_size, "num_layers": self.num_layers, "fc": self.fc,
+                "dropout": self.dropout, "activation": self.activation, **super().architecture()}
 
     def core(self, z: torch.Tensor) -> torch.Tensor:
         seq, _ = getattr(self, self.arch)(z)

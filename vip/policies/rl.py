@@ -11,45 +11,17 @@ Builders for `conf/assistant/*.yaml` (`_target_` + the other keys as keyword arg
     registered(model="models:/vip-rl-sac", ...)   a model registered by `python -m vip.train`
     external(path="/path/model.zip", algo="sac")  any SB3 zip with this contract (e.g. REF's)
 A registered model that is missing fails at once with `vip.registry.ModelNotRegistered`, whose
-message names the command that trains it.
+message names the command that trains it; one stored with pickles, with `vip.registry.PickledModel`.
 
-`SB3PolicyModel` is the small `mlflow.pyfunc.PythonModel` the trainer registers the zip behind:
-its `predict` maps observations (N, 3) to deterministic actions (N,), for use outside the engine.
+Nothing is unpickled: a registered model is rebuilt from its spec and state dicts
+(vip.models.store), an external zip from the plain parts of its `data` and its `policy.pth`.
 """
 from __future__ import annotations
 
-from functools import lru_cache
-from pathlib import Path
-
-import mlflow
-import mlflow.pyfunc
 import numpy as np
 
+from vip.models.store import sb3_class, sb3_policy_from_zip  # noqa: F401  (sb3_class: the trainers' import)
 from vip.policies.base import OMEGA, THETA, StatelessPolicy
-
-ZIP_ARTIFACT = "sb3_zip"
-SB3_CLASSES = {"sac": "SAC", "ddpg": "DDPG", "td3": "TD3", "ppo": "PPO", "a2c": "A2C"}
-# SB3 zips of REF's era pickle schedules as closures that may not unpickle here; they are not
-# needed to act, so they are replaced on load.
-_LOAD_OVERRIDES = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0}
-
-
-def sb3_class(algo: str):
-    """The stable-baselines3 algorithm class for 'sac' | 'ddpg' | 'td3' | 'ppo' | 'a2c'."""
-    import stable_baselines3
-
-    key = str(algo).lower()
-    if key not in SB3_CLASSES:
-        raise ValueError(f"algo={algo!r} is invalid: expected one of {', '.join(SB3_CLASSES)}")
-    return getattr(stable_baselines3, SB3_CLASSES[key])
-
-
-def load_sb3(path: str | Path, algo: str):
-    """Load an SB3 zip on the CPU (without an env; nothing needed only for training)."""
-    path = Path(path)
-    if not path.exists():
-        raise ValueError(f"path={str(path)!r} is invalid: no such SB3 zip")
-    return sb3_class(algo).load(str(path), device="cpu", custom_objects=_LOAD_OVERRIDES)
 
 
 class SB3Actor:
@@ -111,46 +83,21 @@ class RLAssistant(StatelessPolicy):
         return self.actor(observation(now[:, THETA], now[:, OMEGA]))
 
 
-class SB3PolicyModel(mlflow.pyfunc.PythonModel):
-    """pyfunc wrapper of an SB3 zip (artifact `sb3_zip`): predict(obs (N, 3)) → actions (N,)."""
-
-    def __init__(self, algo: str):
-        self.algo = algo
-
-    def load_context(self, context):
-        self._actor = SB3Actor(load_sb3(context.artifacts[ZIP_ARTIFACT], self.algo).policy)
-
-    def predict(self, context, model_input, params=None):
-        obs = np.asarray(model_input, dtype=np.float32).reshape(-1, 3)
-        return self._actor(obs)
-
-
 def train_command(registered_name: str) -> str:
     """`vip-rl-sac_bc` → `python -m vip.train model=rl/sac_bc`."""
     kind = registered_name[len("vip-rl-"):] if registered_name.startswith("vip-rl-") else registered_name
     return f"python -m vip.train model=rl/{kind}"
 
 
-@lru_cache(maxsize=32)
-def _registered_actor(name: str, version: str, tracking_uri: str) -> SB3Actor:
-    from mlflow.models import Model
-
-    local = Path(mlflow.artifacts.download_artifacts(artifact_uri=f"models:/{name}/{version}"))
-    meta = Model.load(str(local / "MLmodel"))
-    zip_rel = meta.flavors["python_function"]["artifacts"][ZIP_ARTIFACT]["path"]
-    return SB3Actor(load_sb3(local / zip_rel, meta.metadata["algo"]).policy)
-
-
 def load_registered_actor(model: str, train_command_: str | None = None) -> SB3Actor:
     """The actor of a registered RL model (`models:/name@alias`, `models:/name/3` or a name)."""
-    from vip.registry import parse, resolve
+    from vip.registry import load, parse
 
     name, alias, _ = parse(model)
     command = train_command_ or train_command(name)
     if alias in ("quick", "paper") and "profile=" not in command:  # the trainer aliases by profile
         command += f" profile={alias}"
-    mv = resolve(model, command)
-    return _registered_actor(mv.name, str(mv.version), mlflow.get_tracking_uri())
+    return SB3Actor(load(model, command))
 
 
 def registered(model: str, name: str = "rl", sample_rate_hz: float = 50.0,
@@ -164,4 +111,4 @@ def external(path: str | None = None, algo: str = "sac", name: str = "external",
     if not path:
         raise ValueError(f"path={path!r} is invalid: expected an SB3 zip "
                          "(assistant=external assistant.path=/path/model.zip assistant.algo=sac)")
-    return RLAssistant(SB3Actor(load_sb3(path, algo).policy), name=name, sample_rate_hz=sample_rate_hz)
+    return RLAssistant(SB3Actor(sb3_policy_from_zip(path, algo)), name=name, sample_rate_hz=sample_rate_hz)

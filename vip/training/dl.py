@@ -18,8 +18,9 @@ What happens (why in brackets):
    `samples_per_epoch` training windows with the seeded generator [the study's full passes over
    millions of windows do not fit a 2-core budget; the profile sets the sample budget]. Early
    stopping on validation MAE (min_delta, patience); the best epoch's weights are kept.
-4. Test MAE / RMSE (deflection units) on held-out trials are logged; the module is logged with
-   `mlflow.pytorch` and registered as `registered_name(model)`, e.g.
+4. Test MAE / RMSE (deflection units) on held-out trials are logged; the module is logged as
+   architecture + weights (`vip.registry.log_torch`, no pickle) and registered as
+   `registered_name(model)`, e.g.
    `vip-dl-lstm-good-w0.2-mars`, `vip-dl-gru-med-w0.3f0.1-mars`, `vip-dl-mlp-good_med_bad-w0-mars`.
 
 Everything random (weight init, dropout, epoch draws) is seeded from the run's `seed`.
