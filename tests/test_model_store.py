@@ -126,12 +126,19 @@ def test_every_kind_round_trips_with_a_signature_and_no_pickle(root):
 
 
 def test_an_sb3_assistant_is_rebuilt_trainable_with_every_state(root, tmp_path):
-    """What fine-tuning needs: the full algorithm, its optimisers and SAC's entropy coefficient."""
+    """What fine-tuning needs: the full algorithm, its optimisers, SAC's entropy coefficient and
+    the action noise (which SB3 wraps per env when it trains on several)."""
     from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
 
     from vip.envs import BalanceEnv
+    from vip.policies.rl import sb3_class
 
-    model = sb3_model("sac")
+    model = sb3_class("sac")("MlpPolicy", make_vec_env(BalanceEnv, n_envs=2, seed=0), seed=0, device="cpu",
+                             policy_kwargs={"net_arch": [16, 16]}, learning_starts=10,
+                             action_noise=NormalActionNoise(np.zeros(1), np.full(1, 0.2)))
+    model.learn(40)
+    assert isinstance(model.action_noise, VectorizedActionNoise)
     with mlflow.start_run():
         registry.log_sb3(model, {"algo": "sac", "registered_name": "vip-rl-test-sac"}, "quick")
     with registry.model_files("models:/vip-rl-test-sac@quick") as (_, local):
@@ -147,6 +154,7 @@ def test_an_sb3_assistant_is_rebuilt_trainable_with_every_state(root, tmp_path):
             assert json.dumps(state["param_groups"][0]["betas"]) == json.dumps(got["param_groups"][0]["betas"])
     assert torch.equal(full.log_ent_coef, model.log_ent_coef) and full.ent_coef == "auto"
     assert full.batch_size == model.batch_size and full.train_freq == model.train_freq
+    assert isinstance(full.action_noise, NormalActionNoise) and full.action_noise._sigma.tolist() == [0.2]
     trainable.learn(30)  # collects and trains
     assert trainable.num_timesteps == 30
 

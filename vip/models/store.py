@@ -210,10 +210,12 @@ def _hyperparams(model) -> dict:
 
 
 def _noise_spec(noise) -> dict | None:
-    from stable_baselines3.common.noise import NormalActionNoise
+    from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
 
     if noise is None:
         return None
+    if isinstance(noise, VectorizedActionNoise):  # SB3's per-env copies; `learn` wraps it again
+        noise = noise.base_noise
     if type(noise) is not NormalActionNoise:
         raise ModelFormatError(f"action noise {type(noise).__name__} cannot be stored (NormalActionNoise only)")
     return {"class": "NormalActionNoise", "mean": noise._mu.tolist(), "sigma": noise._sigma.tolist()}
