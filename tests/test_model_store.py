@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from mlflow.tracking import MlflowClient
 
 from vip import registry, tracking
 from vip.models import store
