@@ -26,9 +26,9 @@ After training the deterministic policy flies solo in the engine (`evaluate`: 10
 default) and the run gets `solo_crashes` and `solo_mean_abs_theta_deg`, checked against
 `evaluate.max_crashes` / `evaluate.max_mean_abs_theta_deg`: one log line, the tag `vip.solo_check`
 (pass | fail) on the run and on the registered version, the metric `solo_check_pass`; a failed
-check is reported, never fatal, so a sweep goes on. The SB3 zip is logged as
-an artifact (`sb3/`) and registered as `<registered_name>` behind `vip.policies.rl.SB3PolicyModel`,
-with the alias `<profile>` on the new version.
+check is reported, never fatal, so a sweep goes on. The model is registered as
+`<registered_name>` by `vip.registry.log_sb3` (spec + state dicts, no pickle), with the alias
+`<profile>` on the new version.
 """
 from __future__ import annotations
 
@@ -49,7 +49,6 @@ ALGOS = {  # kind → SB3 algorithm that holds the result
 BUDGET_KEYS = {"sac": ("timesteps",), "ddpg": ("timesteps",), "sac_bc": ("epochs",),
                "ddpg_bc": ("epochs",), "sac_airl": ("timesteps",)}
 SOLO_CHECK_VALUES = {True: "pass", False: "fail"}
-PIP_REQUIREMENTS = ["stable-baselines3==2.2.1", "gymnasium==0.29.1", "torch==2.13.0"]
 GENERATE_DATA = "python -m vip.data.generate size=quick"
 
 
@@ -432,29 +431,6 @@ def solo_check(figures: Mapping, evaluate: Mapping) -> tuple[bool, str]:
     return passed, line
 
 
-def register(model, m: Mapping, profile: str, tags: Mapping[str, str] | None = None):
-    """Log the zip (run artifact `sb3/`) and register it behind the pyfunc wrapper; `tags` go on
-    the new version before the alias = profile moves to it (a reader never sees it untagged)."""
-    import mlflow
-    from mlflow.tracking import MlflowClient
-
-    from vip.policies.rl import ZIP_ARTIFACT, SB3PolicyModel
-
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / f"{m['name']}.zip"
-        model.save(str(path))
-        mlflow.log_artifact(str(path), artifact_path="sb3")
-        info = mlflow.pyfunc.log_model(name="model", python_model=SB3PolicyModel(ALGOS[m["algo"]]),
-                                       artifacts={ZIP_ARTIFACT: str(path)}, pip_requirements=PIP_REQUIREMENTS,
-                                       registered_model_name=m["registered_name"],
-                                       metadata={"algo": ALGOS[m["algo"]], "kind": m["algo"]})
-    version = str(info.registered_model_version)
-    for key, value in (tags or {}).items():
-        MlflowClient().set_model_version_tag(m["registered_name"], version, key, value)
-    MlflowClient().set_registered_model_alias(m["registered_name"], profile, version)
-    return MlflowClient().get_model_version(m["registered_name"], version)
-
-
 def fit(cfg):
     """Train, fly solo, log and register (inside an active MLflow run); returns (model, figures)."""
     import mlflow
@@ -476,7 +452,9 @@ def fit(cfg):
     verdict = SOLO_CHECK_VALUES[passed]
     mlflow.set_tags({SOLO_CHECK_TAG: verdict, f"{SOLO_CHECK_TAG}_detail": line})
     mlflow.log_metrics({k: v for k, v in figures.items() if math.isfinite(v)})
-    mv = register(model, m, c["profile"], tags={SOLO_CHECK_TAG: verdict})
+    from vip import registry
+
+    mv = registry.log_sb3(model, m, c["profile"], tags={SOLO_CHECK_TAG: verdict})
     figures["registered_version"] = float(mv.version)
     return model, figures
 
