@@ -84,7 +84,7 @@ server-stop: ## stop the tracking server and its PostgreSQL
 
 hitl-sim: setup ## the human-subject study without people: 4 synthetic participants, both sessions, fine-tuning, report
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) -m vip.hitl_sim
-	$(PY) -m vip.report study=human_ai
+	$(PY) -m vip.report study=hitl_sim
 
 play: setup ## interactive VIP for a person (joystick or arrow keys)
 	$(PY) -m vip.play

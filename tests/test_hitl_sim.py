@@ -5,12 +5,16 @@ os.environ["SDL_VIDEODRIVER"] = "dummy"
 os.environ["SDL_AUDIODRIVER"] = "dummy"
 
 import json  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
 from vip.hitl_sim import compose, simulate_study  # noqa: E402
+
+ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"}
 
 
 @pytest.fixture(scope="module")
@@ -24,11 +28,18 @@ def store(tmp_path_factory):
     mlflow.set_tracking_uri("")
 
 
-def test_two_simulated_participants_run_both_sessions_finetune_and_report(tmp_path, store):
-    out = tmp_path / "sim"
+@pytest.fixture(scope="module")
+def small_study(tmp_path_factory, store):
+    """Two simulated participants, both sessions at 2 × 2 s per task: a real small study folder."""
+    out = tmp_path_factory.mktemp("hitl") / "sim"
     res = simulate_study(["study=hitl_sim", f"study.out_dir={out}", "study.trial_duration_s=2.0",
                           "study.trials_per_task=2", "study.simulation.participants=2",
                           "finetune.evaluate.n_trials=2", "finetune.evaluate.duration_s=10", "mlflow=true", *store], say=lambda m: None)
+    return out, res
+
+
+def test_two_simulated_participants_run_both_sessions_finetune_and_report(small_study):
+    out, res = small_study
     assert res["participants"] == ["P01", "P02"]
     for p in ("P01", "P02"):
         for session, tasks in ((1, ("solo", "assisted", "coaching")),
@@ -66,6 +77,36 @@ def test_two_simulated_participants_run_both_sessions_finetune_and_report(tmp_pa
     assert tm["score"].notna().sum() == 2 * 5                   # every non-coaching task scored
     assert set(pd.read_csv(paths["wilcoxon"])["comparison"]) == {"S1T1 vs S2T1", "S2T1 vs S2T2"}
     assert 0.0 <= res["report"]["follow_rate"] <= 1.0
+
+
+@pytest.mark.parametrize("study", ["human_ai", "hitl_sim"])
+def test_the_report_command_reads_a_study_folder(small_study, tmp_path, study):
+    """`python -m vip.report study=human_ai` (README) and `study=hitl_sim` (make hitl-sim) write the
+    study report from the trial files, the same tables the simulation's own report wrote."""
+    out, res = small_study
+    r = subprocess.run([sys.executable, "-m", "vip.report", f"study={study}", f"study.out_dir={out}",
+                        f"out_dir={tmp_path / 'reports'}"], cwd=tmp_path, env=ENV, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    written = tmp_path / "reports" / study
+    for name in ("report.md", "task_metrics.csv", "wilcoxon.csv", "follow.csv", "disagreements.csv", "survey.csv",
+                 "differences.csv", "differences.png"):
+        assert (written / name).exists(), name
+    for name in ("task_metrics", "wilcoxon", "follow", "differences"):
+        pd.testing.assert_frame_equal(pd.read_csv(written / f"{name}.csv"), pd.read_csv(res["report"]["paths"][name]))
+
+
+@pytest.mark.parametrize("folder, expected", [
+    ("absent", "is invalid: no such folder; expected the folder a study's sessions wrote"),
+    ("empty", "is invalid: no finished study trials under"),
+])
+def test_the_report_command_on_a_folder_without_a_study_is_one_line(tmp_path, folder, expected):
+    (tmp_path / "empty").mkdir()
+    r = subprocess.run([sys.executable, "-m", "vip.report", "study=human_ai", f"study.out_dir={tmp_path / folder}"],
+                       cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("vip.report: error: study.out_dir=") and expected in lines[0], r.stderr
 
 
 def test_follow_rate_applies_the_450_ms_window():

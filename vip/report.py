@@ -1,4 +1,5 @@
-"""Study report from the MLflow store: `python -m vip.report [experiment=vip] [out_dir=...]`.
+"""Study report from the MLflow store: `python -m vip.report [experiment=vip] [out_dir=...]`
+(`study=human_ai`: the human-subject study's report, `vip.study_report`, from its trial files).
 
 Reads the FINISHED cell runs (the newest per resume key), their per-trial metrics and trial logs,
 and writes to `out_dir` (and to a report run):
@@ -272,10 +273,19 @@ def _write_table(df: pd.DataFrame, stem: Path, caption: str) -> dict:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="report")
 def _hydra_main(cfg: DictConfig):
     c = to_container(cfg)
-    if c.get("study") == "human_ai":
+    study = c.get("study")
+    if study:  # `study=<conf/study option>`: that study's report, from the trial files in its out_dir
+        from vip.cli import fail
         from vip.study_report import human_ai_report
 
-        return human_ai_report(c["human_ai_root"], str(Path(c["out_dir"]) / "human_ai"))
+        root = Path(str(study["out_dir"]))
+        expected = "expected the folder a study's sessions wrote (vip.play +study=..., vip.hitl_sim)"
+        if not root.is_dir():
+            fail("vip.report", f"study.out_dir={str(root)!r} is invalid: no such folder; {expected}")
+        try:
+            return human_ai_report(root, str(Path(c["out_dir"]) / str(study["name"])))
+        except ValueError as e:
+            fail("vip.report", f"study.out_dir={str(root)!r} is invalid: {e}; {expected}")
     return build(c)
 
 
