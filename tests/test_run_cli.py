@@ -179,3 +179,56 @@ def test_a_group_naming_an_unregistered_model_fails_before_anything_runs(tmp_pat
     assert errors[0].endswith("train it with: python -m vip.train model=rl/ddpg")
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/outputs/mlflow.db")
     assert mlflow.search_runs(experiment_names=["vip"]).empty  # no sweep, no cell started
+
+
+@pytest.fixture(scope="module")
+def sb3_zips(tmp_path_factory):
+    """Real SB3 zips (tiny networks, untrained): a SAC one and a DDPG one."""
+    from stable_baselines3 import DDPG, SAC
+
+    from vip.envs import BalanceEnv
+
+    root = tmp_path_factory.mktemp("zips")
+    for cls in (SAC, DDPG):
+        cls("MlpPolicy", BalanceEnv(), seed=0, device="cpu", policy_kwargs={"net_arch": [8]},
+            learning_starts=10).save(root / f"{cls.__name__.lower()}.zip")
+    (root / "notes.zip").write_text("not a zip")
+    import zipfile
+
+    with zipfile.ZipFile(root / "other.zip", "w") as z:
+        z.writestr("readme.txt", "a zip, but not one SB3 saved")
+    return root
+
+
+@pytest.mark.parametrize("args, expected", [
+    ([], "assistant.path=None is invalid: expected an SB3 zip"),
+    (["assistant.path={root}/absent.zip"], "assistant.path='{root}/absent.zip' is invalid: expected an SB3 zip (no such file)"),
+    (["assistant.path={root}/notes.zip"], "assistant.path='{root}/notes.zip' is invalid: expected an SB3 zip (the file is not a zip archive)"),
+    (["assistant.path={root}/other.zip"], "assistant.path='{root}/other.zip' is invalid: expected an SB3 zip (the zip holds no SB3 'data'"),
+    (["assistant.path={root}/sac.zip", "assistant.algo=sax"], "assistant.algo='sax' is invalid: expected one of sac, ddpg, td3, ppo, a2c"),
+    (["assistant.path={root}/sac.zip", "assistant.algo=ddpg"], "assistant.algo='ddpg' is invalid: expected sac ('{root}/sac.zip' holds a stable_baselines3.sac.policies policy)"),
+])
+def test_a_bad_external_assistant_is_one_line_before_anything_runs(tmp_path, sb3_zips, args, expected):
+    r = vip_run(tmp_path, "-m", "assistant=external", "trial.seed=0,1", *(a.format(root=sb3_zips) for a in args))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("vip.run: error: " + expected.format(root=sb3_zips)), r.stderr
+    assert not (tmp_path / "outputs").exists()  # no store, no sweep, no cell run
+
+
+def test_an_external_zip_is_checked_against_the_algorithm_family_it_was_saved_by(sb3_zips):
+    from vip.policies.rl import check_external
+
+    check_external(str(sb3_zips / "sac.zip"), "SAC")
+    check_external(str(sb3_zips / "ddpg.zip"), "ddpg")
+    check_external(str(sb3_zips / "ddpg.zip"), "td3")  # DDPG is TD3's policy: either loads it
+    with pytest.raises(ValueError, match=r"algo='sac' is invalid: expected ddpg or td3"):
+        check_external(str(sb3_zips / "ddpg.zip"), "sac")
+
+
+def test_a_good_external_assistant_runs(tmp_path, sb3_zips):
+    r = vip_run(tmp_path, "assistant=external", f"assistant.path={sb3_zips}/sac.zip", "trial.duration_s=1",
+                "trial.n_trials=1", "tracking.log_trials=false", "tracking.log_plots=false")
+    assert r.returncode == 0, r.stderr[-2000:]
+    _, cells = cell_runs(tmp_path)
+    assert cells["status"].tolist() == ["FINISHED"] and cells["tags.vip.assistant"].tolist() == ["external"]

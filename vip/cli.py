@@ -51,18 +51,80 @@ def exit_on_failed_jobs(prog: str) -> None:
 CellsOf = Callable[[object, list[str]], Sequence[tuple[str, list[str]]] | None]
 
 
+HELP_FLAGS = ("--help", "-h")
+HYDRA_FOOTER = ("Any key: key=value (a sweep: -m key=a,b). The composed config: --cfg job. "
+                "Hydra's own flags: --hydra-help.")
+
+
+def _options(conf_dir: str, group: str) -> list[str]:
+    root = Path(conf_dir) / group
+    return sorted(str(p.relative_to(root).with_suffix("")) for p in root.rglob("*.yaml"))
+
+
+def app_help(doc: str, conf_dir: str, config_name: str, footer: str = HYDRA_FOOTER,
+             extra: dict[str, str | None] | None = None) -> str:
+    """`--help` of a config-driven command: its docstring, then every config group of its primary
+    config's defaults list (and `extra` {group: default}) with the options and the default. Read
+    from the files, not composed, so it works while a required group (`model: ???`) is unset."""
+    import yaml
+
+    primary = yaml.safe_load((Path(conf_dir) / f"{config_name}.yaml").read_text()) or {}
+    groups: dict[str, object] = {}
+    for entry in primary.get("defaults", []):
+        if isinstance(entry, dict):
+            (key, default), = entry.items()
+            if not key.startswith("override "):
+                groups[key.removeprefix("optional ").split("@")[0].strip()] = default
+    groups.update(extra or {})
+    lines = [doc.strip(), "", f"Config groups (group=option; conf/{config_name}.yaml):"]
+    for group, default in groups.items():
+        state = "required" if default == "???" else "default: none" if default is None else f"default: {default}"
+        lines.append(f"  {group}: {', '.join(_options(conf_dir, group))} ({state})")
+    return "\n".join([*lines, "", footer])
+
+
+def _composes(conf_dir: str, config_name: str, overrides: list[str]) -> bool:
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
+            compose(config_name=config_name, overrides=overrides)
+        return True
+    except (HydraException, OmegaConfBaseException, ValueError, KeyError):
+        return False
+    finally:
+        GlobalHydra.instance().clear()
+
+
 def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[], object],
             validate: Callable[[object], object], argv: list[str] | None = None,
             after_preflight: Callable[[], None] | None = None, cells: CellsOf | None = group_cells) -> None:
     """Validate every job of the command line, then hand it to Hydra; exit 1 if any job FAILED.
 
     `+experiment=x` is accepted as a synonym of `experiment=x` (the group is in the defaults list).
-    `cells`: see `preflight`."""
+    `--help` is Hydra's, or `app_help` when Hydra could not compose the config to show it (a
+    required group unset). Every tracking server the jobs name must answer before anything runs
+    (`vip.tracking.check_reachable`). `cells`: see `preflight`."""
+    from vip import tracking
+
     argv = sys.argv[1:] if argv is None else argv
     argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
+    if any(a in HELP_FLAGS for a in argv) and not _composes(conf_dir, config_name, split_args(argv)[0]):
+        print(app_help(sys.modules[hydra_main.__module__].__doc__ or prog, conf_dir, config_name))
+        raise SystemExit(0)
+    stores: dict[str, dict] = {}
+
+    def checked(cfg):
+        section = OmegaConf.select(cfg, "tracking")
+        if OmegaConf.is_dict(section):
+            section = OmegaConf.to_container(section, resolve=True)
+            stores.setdefault(f"{section.get('uri')} {section.get('registry_uri')}", section)
+        return validate(cfg)
+
     try:
-        preflight(conf_dir, config_name, argv, validate, cells)
-    except ConfigError as e:
+        preflight(conf_dir, config_name, argv, checked, cells)
+        for section in stores.values():
+            tracking.check_reachable(section)
+    except (ConfigError, tracking.StoreUnreachable) as e:
         fail(prog, str(e))
     if after_preflight is not None:
         after_preflight()
@@ -95,8 +157,7 @@ def _with_options(msg: str, conf_dir: str) -> str:
     if "You must specify" not in msg or "'" not in msg:
         return msg
     group = msg.split("'")[1]
-    root = Path(conf_dir) / group
-    options = sorted(str(p.relative_to(root).with_suffix("")) for p in root.rglob("*.yaml"))
+    options = _options(conf_dir, group)
     head = msg.split("; available options")[0]
     return f"{head}; available options: {', '.join(options)}" if options else head
 

@@ -160,8 +160,31 @@ def build_policy(section: Mapping | None, role: str, extra: Mapping | None = Non
     except TypeError as e:
         raise ConfigError(f"{role}: {e}") from None
     except ValueError as e:
-        msg = str(e)
-        raise ConfigError(msg if msg.startswith(role) else f"{role}.{msg}") from None
+        raise _role_error(role, e) from None
+
+
+def _role_error(role: str, e: ValueError) -> ConfigError:
+    """A builder's "key=value is invalid: ..." as the config field `role.key=...`."""
+    msg = str(e)
+    return ConfigError(msg if msg.startswith(role) else f"{role}.{msg}")
+
+
+def check_builder(section: Mapping, role: str) -> None:
+    """Run the builder's own preflight, `check_<builder>(**keys)` in its module if there is one
+    (e.g. `vip.policies.rl.check_external`: the zip exists and fits `algo`), so that what building
+    would find out inside a run is one line before anything runs."""
+    s = dict(section)
+    target = s.pop("_target_", None)
+    if target is None:
+        return
+    resolve_target(target, role)
+    module, _, attr = target.rpartition(".")
+    check = getattr(importlib.import_module(module), f"check_{attr}", None)
+    if callable(check):
+        try:
+            check(**s)
+        except ValueError as e:
+            raise _role_error(role, e) from None
 
 
 GROUP_KEYS = {"pilot": "pilots", "assistant": "assistants"}  # config group → the key listing its options
@@ -257,12 +280,10 @@ def validate(cfg: DictConfig | Mapping) -> RunConfig:
         _check(isinstance(c[role].get("name"), str), f"{role}.name", c[role].get("name"), "a name")
     _check(c["pilot"].get("_target_") is not None, "pilot._target_", None, "a pilot (there is no 'none' pilot)")
     for role in ("pilot", "assistant"):
-        t = c[role].get("_target_")
-        if t is not None:
-            resolve_target(t, role)
+        check_builder(c[role], role)
     spec = crash_predictor_spec(c["crash_predictor"])
     if spec.target is not None:
-        resolve_target(spec.target, "crash_predictor")
+        check_builder({"_target_": spec.target, **spec.kwargs}, "crash_predictor")
     return RunConfig(
         physics=physics_params(c["physics"]),
         trial=trial_params(c["trial"]),

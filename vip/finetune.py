@@ -492,13 +492,19 @@ def compose_config(overrides: list[str]) -> dict:
         GlobalHydra.instance().clear()
 
 
-def main(argv: list[str] | None = None) -> dict:
+def main(argv: list[str] | None = None) -> dict | None:
     argv = sys.argv[1:] if argv is None else argv
-    from vip.registry import ModelNotRegistered
+    from vip.cli import HELP_FLAGS, app_help
+    from vip.registry import ModelNotRegistered, RegistryUnavailable
+    from vip.tracking import StoreUnreachable
+
+    if any(a in HELP_FLAGS for a in argv):
+        print(app_help(__doc__, CONF_DIR, "finetune", footer="Any key of conf/finetune.yaml: key=value."))
+        return None
 
     try:
         return finetune(compose_config(argv))
-    except (ConfigError, ValueError, ModelNotRegistered) as e:
+    except (ConfigError, ValueError, ModelNotRegistered, RegistryUnavailable, StoreUnreachable) as e:
         print(f"vip.finetune: error: {e}", file=sys.stderr)
         raise SystemExit(2)
 

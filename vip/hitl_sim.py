@@ -161,10 +161,16 @@ def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
+    from vip.cli import HELP_FLAGS, app_help
     from vip.config import ConfigError
 
+    argv = sys.argv[1:] if argv is None else argv
+    if any(a in HELP_FLAGS for a in argv):
+        print(app_help(__doc__, CONF_DIR, "play", extra={"study": "hitl_sim"},
+                       footer="Any key of conf/play.yaml: key=value; of conf/finetune.yaml: finetune.key=value."))
+        return
     try:
-        simulate_study(sys.argv[1:] if argv is None else argv)
+        simulate_study(argv)
     except (ConfigError, ValueError) as e:
         print(f"vip.hitl_sim: error: {e}", file=sys.stderr)
         raise SystemExit(2)

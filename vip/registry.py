@@ -5,6 +5,7 @@ A run whose model is missing fails at once with the command that trains it.
 """
 from __future__ import annotations
 
+import re
 from functools import lru_cache
 
 import mlflow
@@ -17,6 +18,14 @@ SOLO_CHECK_TAG = "vip.solo_check"  # on RL training runs and their registered ve
 
 class ModelNotRegistered(RuntimeError):
     """The named model (or alias) is not in the registry of the current tracking store."""
+
+
+class RegistryUnavailable(RuntimeError):
+    """The registry could not be asked (server down, store broken): not the same as a missing model."""
+
+
+# What a registry answers for a name, alias or version it does not hold.
+NOT_FOUND = {"RESOURCE_DOES_NOT_EXIST", "INVALID_PARAMETER_VALUE", "NOT_FOUND"}
 
 
 def parse(uri_or_name: str) -> tuple[str, str | None, str | None]:
@@ -32,7 +41,8 @@ def parse(uri_or_name: str) -> tuple[str, str | None, str | None]:
 
 
 def resolve(uri_or_name: str, train_command: str | None = None):
-    """The ModelVersion a name/alias/version refers to; ModelNotRegistered (one line) if absent."""
+    """The ModelVersion a name/alias/version refers to; ModelNotRegistered (one line) if absent,
+    RegistryUnavailable (one line) if the registry did not answer."""
     name, alias, version = parse(uri_or_name)
     client = MlflowClient()
     try:
@@ -44,8 +54,14 @@ def resolve(uri_or_name: str, train_command: str | None = None):
                                                 max_results=1)
         if versions:
             return versions[0]
-    except MlflowException:
-        pass
+    except MlflowException as e:
+        if e.error_code not in NOT_FOUND:
+            text = " ".join(str(e).split())
+            errno = re.search(r"\[Errno -?\d+\] [^\"')(]+", text)  # e.g. "[Errno 111] Connection refused"
+            reason = errno.group(0).strip() if errno else text[:200]
+            raise RegistryUnavailable(f"the model registry {mlflow.get_registry_uri()} could not be asked for "
+                                      f"'{uri_or_name}' ({reason}): expected a reachable MLflow store "
+                                      "(tracking.uri / tracking.registry_uri)") from None
     hint = f"; train it with: {train_command}" if train_command else ""
     raise ModelNotRegistered(
         f"model '{uri_or_name}' is not registered in {mlflow.get_tracking_uri()}{hint}")

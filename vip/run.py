@@ -364,12 +364,12 @@ class ModelCheck:
             return
         from vip import registry, tracking
 
-        tracking.prepare_store(self.tracking)
-        for model, hint in self.refs.items():
-            try:
+        try:
+            tracking.prepare_store(self.tracking)
+            for model, hint in self.refs.items():
                 registry.resolve(model, hint)
-            except registry.ModelNotRegistered as e:
-                fail("vip.run", str(e))
+        except (registry.ModelNotRegistered, registry.RegistryUnavailable, tracking.StoreUnreachable) as e:
+            fail("vip.run", str(e))
 
 
 def _train_hint(target: str, model: str) -> str | None:

@@ -285,6 +285,10 @@ def human_ai_report(root_dir, out_dir) -> dict:
 if __name__ == "__main__":
     import sys
 
+    usage = "usage: python -m vip.study_report <study output dir> <report dir>"
+    if any(a in ("--help", "-h") for a in sys.argv[1:]):
+        print(f"{usage}\n\n{__doc__.strip()}")
+        raise SystemExit(0)
     if len(sys.argv) != 3:
-        raise SystemExit("usage: python -m vip.study_report <study output dir> <report dir>")
+        raise SystemExit(usage)
     print(json.dumps(human_ai_report(sys.argv[1], sys.argv[2])["paths"], indent=2))

@@ -41,10 +41,41 @@ def absolute_uri(uri: str) -> str:
     return uri
 
 
+class StoreUnreachable(RuntimeError):
+    """A tracking or registry server does not answer; the message is one line naming the field."""
+
+
+_ANSWERED: set[str] = set()  # server URIs this process has seen answer
+
+
+def check_reachable(tracking: Mapping, timeout_s: float = 10.0) -> None:
+    """Raise StoreUnreachable if an http(s) `tracking.uri` or `tracking.registry_uri` does not answer
+    its /health within `timeout_s` — at once, instead of after MLflow's own retries (minutes) and
+    instead of a "model not registered" for a registry nobody could ask. Stores on disk pass."""
+    import urllib.error
+    import urllib.request
+
+    for field, expected in (("uri", "a running MLflow tracking server (make server starts one; "
+                                    "tracking=server reads VIP_TRACKING_URI)"),
+                            ("registry_uri", "a running MLflow server for the model registry (VIP_REGISTRY_URI)")):
+        uri = str(tracking.get(field) or "")
+        if not uri.startswith(("http://", "https://")) or uri in _ANSWERED:
+            continue
+        try:
+            urllib.request.urlopen(f"{uri.rstrip('/')}/health", timeout=timeout_s).close()
+        except urllib.error.HTTPError:
+            pass  # it answered (a proxy without /health, say): reachable
+        except (urllib.error.URLError, OSError, ValueError) as e:
+            reason = getattr(e, "reason", None) or e
+            raise StoreUnreachable(f"tracking.{field}={uri!r} is unreachable ({reason}): expected {expected}") from None
+        _ANSWERED.add(uri)
+
+
 def prepare_store(tracking: Mapping) -> str:
     """Point MLflow at the configured store, creating the store and experiment if needed.
 
-    Returns the experiment id."""
+    Returns the experiment id; StoreUnreachable if its server does not answer."""
+    check_reachable(tracking)
     uri = absolute_uri(str(tracking["uri"]))
     if uri.startswith("sqlite:///"):
         Path(uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)

@@ -16,13 +16,14 @@ CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="play")
 def _main(cfg: DictConfig):
     from vip.play.app import play
-    from vip.registry import ModelNotRegistered
+    from vip.registry import ModelNotRegistered, RegistryUnavailable
+    from vip.tracking import StoreUnreachable
 
     try:
         return play(to_container(cfg))
     except SessionInterrupted:
         sys.exit(3)
-    except (ConfigError, ValueError, ModelNotRegistered) as e:
+    except (ConfigError, ValueError, ModelNotRegistered, RegistryUnavailable, StoreUnreachable) as e:
         print(f"vip.play: error: {e}", file=sys.stderr)
         sys.exit(2)
 

@@ -11,13 +11,17 @@ Builders for `conf/assistant/*.yaml` (`_target_` + the other keys as keyword arg
     registered(model="models:/vip-rl-sac", ...)   a model registered by `python -m vip.train`
     external(path="/path/model.zip", algo="sac")  any SB3 zip with this contract (e.g. REF's)
 A registered model that is missing fails at once with `vip.registry.ModelNotRegistered`, whose
-message names the command that trains it.
+message names the command that trains it; `check_external` checks an external zip and its `algo`
+before anything runs.
 
 `SB3PolicyModel` is the small `mlflow.pyfunc.PythonModel` the trainer registers the zip behind:
 its `predict` maps observations (N, 3) to deterministic actions (N,), for use outside the engine.
 """
 from __future__ import annotations
 
+import json
+import warnings
+import zipfile
 from functools import lru_cache
 from pathlib import Path
 
@@ -111,18 +115,22 @@ class RLAssistant(StatelessPolicy):
         return self.actor(observation(now[:, THETA], now[:, OMEGA]))
 
 
-class SB3PolicyModel(mlflow.pyfunc.PythonModel):
-    """pyfunc wrapper of an SB3 zip (artifact `sb3_zip`): predict(obs (N, 3)) → actions (N,)."""
+# MLflow warns on stderr, at class creation, that `predict` has no type hints (it takes any array-like
+# on purpose); its own "once" filter overrides an "ignore" one, so the warning is recorded and dropped.
+with warnings.catch_warnings(record=True):
 
-    def __init__(self, algo: str):
-        self.algo = algo
+    class SB3PolicyModel(mlflow.pyfunc.PythonModel):
+        """pyfunc wrapper of an SB3 zip (artifact `sb3_zip`): predict(obs (N, 3)) → actions (N,)."""
 
-    def load_context(self, context):
-        self._actor = SB3Actor(load_sb3(context.artifacts[ZIP_ARTIFACT], self.algo).policy)
+        def __init__(self, algo: str):
+            self.algo = algo
 
-    def predict(self, context, model_input, params=None):
-        obs = np.asarray(model_input, dtype=np.float32).reshape(-1, 3)
-        return self._actor(obs)
+        def load_context(self, context):
+            self._actor = SB3Actor(load_sb3(context.artifacts[ZIP_ARTIFACT], self.algo).policy)
+
+        def predict(self, context, model_input, params=None):
+            obs = np.asarray(model_input, dtype=np.float32).reshape(-1, 3)
+            return self._actor(obs)
 
 
 def train_command(registered_name: str) -> str:
@@ -161,7 +169,40 @@ def registered(model: str, name: str = "rl", sample_rate_hz: float = 50.0,
 
 def external(path: str | None = None, algo: str = "sac", name: str = "external", sample_rate_hz: float = 50.0) -> RLAssistant:
     """Builder: any SB3 zip with the [cos θ, sin θ, ω] → d contract (`assistant.path`, `assistant.algo`)."""
+    check_external(path, algo)
+    return RLAssistant(SB3Actor(load_sb3(path, algo).policy), name=name, sample_rate_hz=sample_rate_hz)
+
+
+# The module of the policy class an algorithm's zip names (SB3 saves it in the zip's `data`):
+# DDPG and TD3 share TD3's policies, PPO and A2C the common actor-critic policy.
+POLICY_MODULES = {"sac": "stable_baselines3.sac.policies", "ddpg": "stable_baselines3.td3.policies",
+                  "td3": "stable_baselines3.td3.policies", "ppo": "stable_baselines3.common.policies",
+                  "a2c": "stable_baselines3.common.policies"}
+
+
+def check_external(path: str | None = None, algo: str = "sac", **_) -> None:
+    """Preflight of `external` (`vip.config.validate` calls it before anything runs): the file is an
+    SB3 zip saved by an algorithm `algo` can load. Reads only the zip's directory and its `data`
+    JSON, so a wrong path or algorithm costs one line instead of a failed run."""
     if not path:
         raise ValueError(f"path={path!r} is invalid: expected an SB3 zip "
                          "(assistant=external assistant.path=/path/model.zip assistant.algo=sac)")
-    return RLAssistant(SB3Actor(load_sb3(path, algo).policy), name=name, sample_rate_hz=sample_rate_hz)
+    key = str(algo).lower()
+    if key not in SB3_CLASSES:
+        raise ValueError(f"algo={algo!r} is invalid: expected one of {', '.join(SB3_CLASSES)}")
+    p = Path(str(path))
+    if not p.is_file():
+        raise ValueError(f"path={str(p)!r} is invalid: expected an SB3 zip (no such file)")
+    if not zipfile.is_zipfile(p):
+        raise ValueError(f"path={str(p)!r} is invalid: expected an SB3 zip (the file is not a zip archive)")
+    with zipfile.ZipFile(p) as z:
+        if not {"data", "policy.pth"} <= set(z.namelist()):
+            raise ValueError(f"path={str(p)!r} is invalid: expected an SB3 zip (the zip holds no SB3 "
+                             "'data' and 'policy.pth', as stable-baselines3's model.save writes)")
+        try:
+            saved = json.loads(z.read("data")).get("policy_class", {}).get("__module__")
+        except (ValueError, AttributeError):
+            saved = None
+    if saved in POLICY_MODULES.values() and saved != POLICY_MODULES[key]:
+        fits = " or ".join(a for a, m in POLICY_MODULES.items() if m == saved)
+        raise ValueError(f"algo={algo!r} is invalid: expected {fits} ({str(p)!r} holds a {saved} policy)")
