@@ -293,6 +293,7 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
         "vip.seed": str(rc.trial.seed),
         "vip.git_commit": tracking.git_commit(),
         "vip.sweep_id": os.environ.get(tracking.SWEEP_ENV, ""),
+        tracking.OWNER_TAG: tracking.owner(),
         MLFLOW_RUN_NAME: cell.name,
     }
     if group_id is not None:

@@ -5,6 +5,11 @@ experiment are created in the main process (`SweepTracking.on_multirun_start`, a
 before any job starts; the callback also opens the sweep's parent run and hands its id to the
 jobs through the environment (`VIP_PARENT_RUN_ID`); each cell logs a nested child run (a
 cell-group job, `assistants=[...]`, one per cell, tagged `vip.cell_group`).
+
+A killed process cannot end its runs, so every sweep, cell and training run records the process
+that owns it (`vip.owner`: host, pid and the process's start time); when a sweep or a single run
+starts, the RUNNING runs whose owner is gone are ended as KILLED with `vip.error = interrupted`
+(`end_interrupted`). A run of a live process — another worker of a running sweep — is not.
 """
 from __future__ import annotations
 
@@ -13,6 +18,7 @@ import hashlib
 import json
 import logging
 import os
+import socket
 import subprocess
 from functools import lru_cache
 from pathlib import Path
@@ -126,6 +132,79 @@ def git_commit() -> str:
         return "unknown"
 
 
+OWNER_TAG = "vip.owner"
+INTERRUPTED = "interrupted"  # the `vip.error` of a run whose process died before it could end it
+OWNED_KINDS = ("sweep", "cell", "train")  # the runs this package creates and ends itself
+
+
+def _proc_stat(pid: int) -> tuple[str, str] | None:
+    """(state, start time in clock ticks since boot) of a process, from /proc; None without it."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()
+    except OSError:
+        return None
+    return fields[0], fields[19]
+
+
+@lru_cache(maxsize=1)
+def _boot_id() -> str:
+    try:
+        return Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+    except OSError:
+        return ""
+
+
+def owner() -> str:
+    """This process as `host/pid/start`: the start time (boot id and clock ticks, on Linux) tells
+    a reused pid from the process that created the run."""
+    stat = _proc_stat(os.getpid())
+    return f"{socket.gethostname()}/{os.getpid()}/{f'{_boot_id()}:{stat[1]}' if stat else ''}"
+
+
+def owner_alive(tag: str | None) -> bool | None:
+    """Whether the process of an owner tag still runs: True or False on its own host, None on
+    another host (not knowable from here). A run without the tag (created before owners were
+    recorded) has no live owner."""
+    if not tag:
+        return False
+    host, _, rest = tag.partition("/")
+    pid_text, _, start = rest.partition("/")
+    if host != socket.gethostname() or not pid_text.isdigit():
+        return None
+    pid = int(pid_text)
+    stat = _proc_stat(pid)
+    if stat is not None:  # a zombie has exited; a different start time is another process
+        return stat[0] not in ("Z", "X") and (not start or start == f"{_boot_id()}:{stat[1]}")
+    if Path("/proc/self/stat").exists():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass
+    return True
+
+
+def end_interrupted(experiment_id: str) -> list[str]:
+    """End the experiment's RUNNING sweep, cell and training runs whose owner process is gone as
+    KILLED, tagged `vip.error = interrupted`; returns their names. Runs of live processes (the
+    workers of a sweep that is running) and of other hosts are left as they are."""
+    client = MlflowClient()
+    ended = []
+    for r in client.search_runs([experiment_id], filter_string="attributes.status = 'RUNNING'",
+                                max_results=50000):
+        tags = r.data.tags
+        if tags.get("vip.kind") in OWNED_KINDS and owner_alive(tags.get(OWNER_TAG)) is False:
+            client.set_tag(r.info.run_id, "vip.error", INTERRUPTED)
+            client.set_terminated(r.info.run_id, "KILLED")
+            seed = f" seed={tags['vip.seed']}" if "vip.seed" in tags else ""
+            ended.append(f"{r.info.run_name}{seed} ({r.info.run_id})")
+    if ended:
+        print(f"[vip] {len(ended)} interrupted runs (their processes are gone) ended as KILLED: {', '.join(ended)}")
+    return ended
+
+
 def finished_run_with_key(experiment_id: str, key: str):
     """The newest FINISHED run with this resume key, or None."""
     runs = MlflowClient().search_runs(
@@ -147,19 +226,22 @@ def _abandon_parent(run_id: str) -> None:
 
 
 class SweepTracking(Callback):
-    """Hydra callback: create store + experiment and a parent run before any job starts."""
+    """Hydra callback: create store + experiment, end interrupted runs and open a parent run
+    before any job starts."""
 
     def on_run_start(self, config: DictConfig, **kwargs: Any) -> None:
-        prepare_store(OmegaConf.to_container(config.tracking, resolve=True))
+        end_interrupted(prepare_store(OmegaConf.to_container(config.tracking, resolve=True)))
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         exp_id = prepare_store(OmegaConf.to_container(config.tracking, resolve=True))
+        end_interrupted(exp_id)
         sweep_dir = str(config.hydra.sweep.dir)
         sweep_id = Path(sweep_dir).name
         exp_name = OmegaConf.select(config, "experiment_name", default=None)
         run = MlflowClient().create_run(exp_id, run_name=f"sweep {exp_name or ''} {sweep_id}".replace("  ", " "),
                                         tags={"vip.kind": "sweep", "vip.sweep_id": sweep_id,
-                                              "vip.git_commit": git_commit(), "vip.sweep_dir": sweep_dir})
+                                              "vip.git_commit": git_commit(), "vip.sweep_dir": sweep_dir,
+                                              OWNER_TAG: owner()})
         os.environ[PARENT_ENV] = run.info.run_id
         os.environ[SWEEP_ENV] = sweep_id
         atexit.register(_abandon_parent, run.info.run_id)

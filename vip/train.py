@@ -67,7 +67,8 @@ def train(cfg: DictConfig) -> dict:
     with mlflow.start_run(experiment_id=exp_id, run_name=f"train/{name}",
                           parent_run_id=parent, nested=parent is not None,
                           tags={"vip.kind": "train", "vip.model": name, "vip.resume_key": key,
-                                "vip.profile": c["profile"], "vip.git_commit": tracking.git_commit()}) as run:
+                                "vip.profile": c["profile"], "vip.git_commit": tracking.git_commit(),
+                                tracking.OWNER_TAG: tracking.owner()}) as run:
         mlflow.log_params(tracking.flatten(c))
         try:
             result = trainer(cfg) or {}
