@@ -293,6 +293,7 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
         "vip.seed": str(rc.trial.seed),
         "vip.git_commit": tracking.git_commit(),
         "vip.sweep_id": os.environ.get(tracking.SWEEP_ENV, ""),
+        tracking.OWNER_TAG: tracking.owner(),
         MLFLOW_RUN_NAME: cell.name,
     }
     if group_id is not None:
@@ -364,12 +365,12 @@ class ModelCheck:
             return
         from vip import registry, tracking
 
-        tracking.prepare_store(self.tracking)
-        for model, hint in self.refs.items():
-            try:
+        try:
+            tracking.prepare_store(self.tracking)
+            for model, hint in self.refs.items():
                 registry.check(model, hint)
-            except registry.ModelNotRegistered as e:
-                fail("vip.run", str(e))
+        except (registry.ModelNotRegistered, registry.RegistryUnavailable, tracking.StoreUnreachable) as e:
+            fail("vip.run", str(e))
 
 
 def _train_hint(target: str, model: str) -> str | None:

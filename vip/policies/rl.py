@@ -12,11 +12,16 @@ Builders for `conf/assistant/*.yaml` (`_target_` + the other keys as keyword arg
     external(path="/path/model.zip", algo="sac")  any SB3 zip with this contract (e.g. REF's)
 A registered model that is missing fails at once with `vip.registry.ModelNotRegistered`, whose
 message names the command that trains it; one stored with pickles, with `vip.registry.PickledModel`.
+`check_external` checks an external zip and its `algo` before anything runs.
 
 Nothing is unpickled: a registered model is rebuilt from its spec and state dicts
 (vip.models.store), an external zip from the plain parts of its `data` and its `policy.pth`.
 """
 from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
 
 import numpy as np
 
@@ -108,7 +113,40 @@ def registered(model: str, name: str = "rl", sample_rate_hz: float = 50.0,
 
 def external(path: str | None = None, algo: str = "sac", name: str = "external", sample_rate_hz: float = 50.0) -> RLAssistant:
     """Builder: any SB3 zip with the [cos θ, sin θ, ω] → d contract (`assistant.path`, `assistant.algo`)."""
+    check_external(path, algo)
+    return RLAssistant(SB3Actor(sb3_policy_from_zip(path, algo)), name=name, sample_rate_hz=sample_rate_hz)
+
+
+# The module of the policy class an algorithm's zip names (SB3 saves it in the zip's `data`):
+# DDPG and TD3 share TD3's policies, PPO and A2C the common actor-critic policy.
+POLICY_MODULES = {"sac": "stable_baselines3.sac.policies", "ddpg": "stable_baselines3.td3.policies",
+                  "td3": "stable_baselines3.td3.policies", "ppo": "stable_baselines3.common.policies",
+                  "a2c": "stable_baselines3.common.policies"}
+
+
+def check_external(path: str | None = None, algo: str = "sac", **_) -> None:
+    """Preflight of `external` (`vip.config.validate` calls it before anything runs): the file is an
+    SB3 zip saved by an algorithm `algo` can load. Reads only the zip's directory and its `data`
+    JSON, so a wrong path or algorithm costs one line instead of a failed run."""
     if not path:
         raise ValueError(f"path={path!r} is invalid: expected an SB3 zip "
                          "(assistant=external assistant.path=/path/model.zip assistant.algo=sac)")
-    return RLAssistant(SB3Actor(sb3_policy_from_zip(path, algo)), name=name, sample_rate_hz=sample_rate_hz)
+    key = str(algo).lower()
+    if key not in POLICY_MODULES:
+        raise ValueError(f"algo={algo!r} is invalid: expected one of {', '.join(POLICY_MODULES)}")
+    p = Path(str(path))
+    if not p.is_file():
+        raise ValueError(f"path={str(p)!r} is invalid: expected an SB3 zip (no such file)")
+    if not zipfile.is_zipfile(p):
+        raise ValueError(f"path={str(p)!r} is invalid: expected an SB3 zip (the file is not a zip archive)")
+    with zipfile.ZipFile(p) as z:
+        if not {"data", "policy.pth"} <= set(z.namelist()):
+            raise ValueError(f"path={str(p)!r} is invalid: expected an SB3 zip (the zip holds no SB3 "
+                             "'data' and 'policy.pth', as stable-baselines3's model.save writes)")
+        try:
+            saved = json.loads(z.read("data")).get("policy_class", {}).get("__module__")
+        except (ValueError, AttributeError):
+            saved = None
+    if saved in POLICY_MODULES.values() and saved != POLICY_MODULES[key]:
+        fits = " or ".join(a for a, m in POLICY_MODULES.items() if m == saved)
+        raise ValueError(f"algo={algo!r} is invalid: expected {fits} ({str(p)!r} holds a {saved} policy)")
