@@ -175,7 +175,7 @@ def test_an_external_sb3_zip_acts_without_unpickling_its_data(root, tmp_path, mo
     obs = observations()
     got = external(path=str(path), algo="ddpg").actor(obs)
     assert np.array_equal(got, model.predict(obs, deterministic=True)[0][:, 0].astype(np.float64))
-    with pytest.raises(ValueError, match="no such SB3 zip"):
+    with pytest.raises(ValueError, match="expected an SB3 zip \\(no such file\\)"):
         external(path=str(tmp_path / "missing.zip"), algo="ddpg")
 
 

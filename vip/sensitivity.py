@@ -147,3 +147,49 @@ def _palette(n: int) -> list:
     base = ["#000000", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7",
             "#332288", "#88CCEE", "#44AA99", "#117733", "#999933", "#DDCC77", "#882255", "#AA4499"]
     return [base[i % len(base)] for i in range(n)]
+
+
+def findings_by_rule(trials: pd.DataFrame, families: dict[str, str], alpha: float, alike_within: float) -> pd.DataFrame:
+    """The paper's findings (vip.paper_agreement) re-tested under each rule: one row per finding,
+    one column per rule, each entry the verdict (holds / does not hold / not run)."""
+    from vip import paper_agreement as pa
+    from vip.differences import table3
+
+    t = trials if "rule" in trials.columns else with_rules(trials)
+    cols = {}
+    for rule, g in t.groupby("rule", sort=False):
+        ev = pa.Evidence(g, table3(g), families, alpha, alike_within)
+        cols[rule] = pa.findings(ev)["verdict"]
+    out = pd.DataFrame(cols)
+    statements = pa.findings(pa.Evidence(t.iloc[:0], table3(t.iloc[:0]), families, alpha, alike_within))["statement"]
+    out.insert(0, "statement", statements.reindex(out.index))
+    return out
+
+
+def write(trials: pd.DataFrame, families: dict[str, str], alpha: float, alike_within: float, out: Path) -> dict:
+    """sensitivity_crashes.csv/.md (crash difference per rule × assistant), sensitivity_findings.csv/.md
+    (which findings hold under which rule) and sensitivity_crashes.png."""
+    from vip.tables import markdown
+
+    out.mkdir(parents=True, exist_ok=True)
+    t = with_rules(trials)
+    diffs = crash_differences(t)
+    diffs.to_csv(out / "sensitivity_crashes.csv", index=False)
+    n = int(diffs["n"].max()) if len(diffs) else 0
+    wide = diffs.assign(text=diffs.apply(
+        lambda r: f"{r['mean_diff']:+.2f} [{r['ci95_low']:+.2f}, {r['ci95_high']:+.2f}]", axis=1)
+    ).pivot(index="assistant", columns="rule", values="text").reindex(columns=list(dict.fromkeys(diffs["rule"])))
+    found = findings_by_rule(t, families, alpha, alike_within)
+    found.to_csv(out / "sensitivity_findings.csv")
+    (out / "sensitivity.md").write_text(
+        "# Sensitivity of the answer to the pilot-response rule\n\n"
+        f"Crashes per trial, assisted − solo (mean and 95 % t CI over n = {n} paired trials: 6 twins × "
+        f"{n // 6 if n else 0} trials; negative = fewer crashes):\n\n{markdown(wide, index=True)}\n\n"
+        f"The paper's findings under each rule (α = {alpha:g}; tests as in paper_agreement.md, over the "
+        f"assistants of this experiment):\n\n{markdown(found, index=True)}\n")
+    written = {"sensitivity": out / "sensitivity.md", "sensitivity_crashes": out / "sensitivity_crashes.csv",
+               "sensitivity_findings": out / "sensitivity_findings.csv"}
+    png = figure(diffs, out / "sensitivity_crashes.png")
+    if png:
+        written["sensitivity_figure"] = png
+    return written
