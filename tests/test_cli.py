@@ -59,5 +59,6 @@ def test_tables():
                                          "| good | 3 | 12.35 |", "| bad | 12 |  |"]
     assert markdown(df, index=False).splitlines()[2] == "| 3 | 12.35 |"
     assert markdown(df.iloc[:0]) == "_(no data)_"
+    assert markdown(df.rename(columns={"crashes": "μ|θ| (°)"})).splitlines()[0] == r"| pilot | μ\|θ\| (°) | pct_destab |"
     tex = latex(df, "Solo pilots")
     assert r"pct\_destab" in tex and r"\caption{Solo pilots}" in tex and "good & 3 & 12.35" in tex

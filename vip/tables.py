@@ -14,15 +14,17 @@ def _fmt(v, digits: int) -> str:
 
 
 def markdown(df: pd.DataFrame | None, digits: int = 2, index: bool = True) -> str:
-    """A GitHub-flavoured Markdown table of df (MultiIndex columns joined by ' ')."""
+    """A GitHub-flavoured Markdown table of df (MultiIndex columns joined by ' '; a '|' inside a
+    cell is escaped, so μ|θ| stays one cell)."""
     if df is None or not len(df):
         return "_(no data)_"
+    esc = lambda s: s.replace("|", r"\|")  # noqa: E731
     cols = [" ".join(map(str, c)) if isinstance(c, tuple) else str(c) for c in df.columns]
     head = ([str(df.index.name or "")] if index else []) + cols
-    lines = ["| " + " | ".join(head) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
+    lines = ["| " + " | ".join(map(esc, head)) + " |", "|" + "|".join(["---"] * len(head)) + "|"]
     for idx, row in df.iterrows():
         lead = [str(idx)] if index else []
-        lines.append("| " + " | ".join(lead + [_fmt(v, digits) for v in row]) + " |")
+        lines.append("| " + " | ".join(map(esc, lead + [_fmt(v, digits) for v in row])) + " |")
     return "\n".join(lines)
 
 
