@@ -8,6 +8,12 @@ defaults:
 
 out_dir: outputs/reports
 filter: ""                     # extra MLflow filter, e.g. "tags.`vip.sweep_id` = '...'"
+alpha: 0.05                    # significance level of every '*', Holm count and verdict of the report
+paper_n_trials: 3              # the paper's trials per cell: Table 3 is also given on each cell's first this many
+alike_within: 0.35             # relative solo difference up to which two twins count as "roughly consistent"
+assistant_families:            # family → module of an assistant's `_target_` ("RL beats DL" compares them)
+  rl: vip.policies.rl
+  dl: vip.policies.dl
 trace_assistants: [ddpg, lstm_g_0.2]   # Fig. 1 style deflection traces (those present in the store)
 trace_person: human_good               # the synthetic person shown beside them
 

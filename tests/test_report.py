@@ -70,6 +70,11 @@ def test_report_writes_every_table_and_figure(store):
     for name in ("table1_solo_pilots", "table3_assisted_minus_solo", "ranking"):
         for ext in (".md", ".csv", ".tex"):
             assert (out / f"{name}{ext}").stat().st_size > 0
+    agreement = (out / "paper_agreement.md").read_text()
+    assert "n = 9 trials per cell" in agreement and "not run: 17" in agreement     # the store has no paper cell
+    assert pd.read_csv(out / "paper_agreement.csv").query("metric == 'all' and assistant == 'all'")["n_cells"].item() == 0
+    assert "hold 3 trials each, no more than the paper's 3" in (out / "table3_by_n.md").read_text()
+    assert not (out / "table3_by_n.csv").exists()
     for fig in ("table3_heatmap.png", "phase_pd_solo.png", "phase_pd_pd.png", "deflection_probabilities.png"):
         assert (out / fig).stat().st_size > 1000
     reports = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'report'")

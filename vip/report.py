@@ -4,9 +4,14 @@
 Reads the FINISHED cell runs (the newest per resume key), their per-trial metrics and trial logs,
 and writes to `out_dir` (and to a report run):
 - Table 1: solo pilots (crashes summed over trials, other metrics averaged) — md, csv, tex;
-- Table 3: assisted − solo per metric, pilot and assistant, with paired two-tailed t-tests over
-  trials, Holm correction per metric across cells, Cohen's d_z and bootstrap 95 % CIs — md, csv, tex;
+- Table 3 (`vip.differences`): assisted − solo per metric, pilot and assistant, with paired
+  two-tailed t-tests over trials, Holm correction per metric across cells, Cohen's d_z and
+  bootstrap 95 % CIs — md, csv, tex;
 - a ranking of assistants by crash reduction (then % destab, then mean |θ|);
+- Table 3 on each cell's first `paper_n_trials` trials beside Table 3 on all of them, with the
+  number of Holm-significant cells of each (`table3_by_n`);
+- the agreement with the paper (`vip.paper_agreement`): signs of the paper's Table 3 per metric
+  and assistant, and its stated findings re-tested at the store's n (`paper_agreement`);
 - figures: Table-3 heatmaps, phase plots per pilot solo vs its best assistant (Fig. 2 style),
   deflection traces of chosen assistants beside a synthetic person (Fig. 1 style), and
   P(destabilizing) / P(corrective) vs |θ| of the solo pilots (Fig. 3 style).
@@ -28,18 +33,19 @@ import pandas as pd  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
 from vip import metrics  # noqa: E402
+from vip import paper_agreement as pa  # noqa: E402
 from vip.config import to_container  # noqa: E402
+from vip.differences import TABLE_METRICS, first_trials, ranking, table3, trials_per_cell  # noqa: E402
 from vip.tables import latex, markdown  # noqa: E402
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
-TABLE_METRICS = ["crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean_abs_omega_deg_s",
-                 "rms_omega_deg_s"]
 LABELS = {"crashes": "Crashes", "pct_destab": "% destab.", "mean_abs_theta_deg": "μ|θ| (°)",
           "sd_theta_deg": "σ(θ) (°)", "mean_abs_omega_deg_s": "μ|ω| (°/s)", "rms_omega_deg_s": "RMS ω (°/s)"}
 
 
 def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
-    """The newest FINISHED cell run per resume key: run_id, pilot, assistant, seed, keys."""
+    """The newest FINISHED cell run per resume key: run_id, pilot, assistant, seed, keys and the
+    assistant's `_target_` (what family it belongs to)."""
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient()
@@ -60,7 +66,8 @@ def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
         seen.add(t.get("vip.resume_key"))
         rows.append({"run_id": r.info.run_id, "pilot": t.get("vip.pilot"), "assistant": t.get("vip.assistant"),
                      "crash_predictor": t.get("vip.crash_predictor"), "seed": int(t.get("vip.seed", 0)),
-                     "baseline_key": t.get("vip.baseline_key"), "resume_key": t.get("vip.resume_key")})
+                     "baseline_key": t.get("vip.baseline_key"), "resume_key": t.get("vip.resume_key"),
+                     "assistant_target": r.data.params.get("assistant._target_", "")})
     return pd.DataFrame(rows)
 
 
@@ -88,45 +95,10 @@ def table1(trials: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def table3(trials: pd.DataFrame) -> pd.DataFrame:
-    """Long table: pilot, assistant, metric, diff (assisted − solo aggregates) and paired stats."""
-    key = ["baseline_key", "trial"]
-    solo = trials[trials["assistant"] == "none"].set_index(key)
-    rows = []
-    for (pilot, assistant), g in trials[trials["assistant"] != "none"].groupby(["pilot", "assistant"]):
-        a = g.set_index(key)
-        common = a.index.intersection(solo.index)
-        if common.empty:
-            continue
-        a, s = a.loc[common, TABLE_METRICS], solo.loc[common, TABLE_METRICS]
-        a.index = s.index = range(len(common))
-        stats = metrics.paired_differences(a, s)
-        agg_a, agg_s = metrics.aggregate(a), metrics.aggregate(s)
-        for m in TABLE_METRICS:
-            st = stats.loc[m]
-            rows.append({"pilot": pilot, "assistant": assistant, "metric": m, "assisted": agg_a[m],
-                         "solo": agg_s[m], "diff": agg_a[m] - agg_s[m], "mean_trial_diff": st["mean_diff"],
-                         "t_p": st["t_p"], "wilcoxon_p": st["wilcoxon_p"], "cohens_dz": st["cohens_dz"],
-                         "ci_low": st["ci_low"], "ci_high": st["ci_high"], "n": st["n"]})
-    out = pd.DataFrame(rows)
-    if not out.empty:
-        out["t_p_holm"] = out.groupby("metric")["t_p"].transform(lambda p: metrics.holm(p.to_numpy()))
-    return out
-
-
-def ranking(t3: pd.DataFrame) -> pd.DataFrame:
-    """Assistants ordered by mean crash difference over pilots, then % destab, then mean |θ|."""
-    wide = t3.pivot_table(index="assistant", columns="metric", values="diff", aggfunc="mean")
-    wide = wide.sort_values(["crashes", "pct_destab", "mean_abs_theta_deg"])
-    wide.insert(0, "rank", range(1, len(wide) + 1))
-    wide["n_significant_holm"] = t3[t3["t_p_holm"] < 0.05].groupby("assistant").size().reindex(wide.index).fillna(0)
-    return wide
-
-
-def table3_wide(t3: pd.DataFrame) -> pd.DataFrame:
-    """Paper layout: one row per assistant, one column per metric × pilot; '*' = Holm p < 0.05."""
+def table3_wide(t3: pd.DataFrame, alpha: float) -> pd.DataFrame:
+    """Paper layout: one row per assistant, one column per metric × pilot; '*' = Holm p < alpha."""
     def cell(r):
-        star = "*" if r["t_p_holm"] < 0.05 else ""
+        star = "*" if r["t_p_holm"] < alpha else ""
         return f"{r['diff']:.0f}{star}" if r["metric"] == "crashes" else f"{r['diff']:.1f}{star}"
 
     t = t3.assign(text=t3.apply(cell, axis=1))
@@ -237,17 +209,28 @@ def build(cfg: dict) -> dict:
     if not t1.empty:
         written.update(_write_table(t1.rename(columns=LABELS), out / "table1_solo_pilots",
                                     "Solo pilots: crashes summed over trials, other metrics averaged"))
+    alpha = cfg["alpha"]
     t3 = table3(trials)
+    n_label = f"n = {trials_per_cell(t3)} trials per cell"
     if not t3.empty:
         t3.to_csv(out / "table3_long.csv", index=False)
         written["table3_long"] = out / "table3_long.csv"
-        written.update(_write_table(table3_wide(t3), out / "table3_assisted_minus_solo",
-                                    "Assisted − solo (lower is better); * Holm-corrected paired t-test p < 0.05"))
-        rank = ranking(t3)
-        written.update(_write_table(rank, out / "ranking", "Assistants ranked by crash reduction"))
+        written.update(_write_table(table3_wide(t3, alpha), out / "table3_assisted_minus_solo",
+                                    f"Assisted − solo (lower is better), {n_label}; * Holm-corrected paired "
+                                    f"t-test p < {alpha:g}"))
+        rank = ranking(t3, alpha)
+        written.update(_write_table(rank, out / "ranking", f"Assistants ranked by crash reduction, {n_label}"))
         written["heatmap"] = heatmap(t3, out / "table3_heatmap.png")
         for i, p in enumerate(phase_plots(cells, rank, out)):
             written[f"phase_{i}"] = p
+    agreement = pa.sign_agreement(t3, alpha)
+    evidence = pa.Evidence(trials, t3, assistant_families(cells, cfg["assistant_families"]), alpha,
+                           cfg["alike_within"])
+    written.update(write_paper_agreement(agreement, pa.findings(evidence), n_label, alpha, out))
+    paper_n = cfg["paper_n_trials"]
+    by_n, summary = write_table3_by_n(table3(first_trials(trials, paper_n)), t3, paper_n,
+                                      int(trials.groupby("run_id").size().max()), alpha, out)
+    written.update(by_n)
     traces = deflection_traces(cells, list(cfg.get("trace_assistants", [])), cfg.get("trace_person", ""), out)
     if traces:
         written["traces"] = traces
@@ -258,9 +241,116 @@ def build(cfg: dict) -> dict:
     with mlflow.start_run(experiment_id=exp_id, run_name="report", tags={"vip.kind": "report"}):
         mlflow.log_metric("n_cells", len(cells))
         mlflow.log_metric("n_trials", len(trials))
+        mlflow.log_metrics(summary["metrics"])
         mlflow.log_artifacts(str(out))
     print(f"[vip] report: {len(cells)} cells, {len(trials)} trials → {out}")
+    print(f"[vip] report: {summary['line']}")
     return written
+
+
+def assistant_families(cells: pd.DataFrame, families: dict[str, str]) -> dict[str, str]:
+    """assistant → family, the family whose module (conf/report.yaml `assistant_families`) holds
+    the assistant's `_target_`; assistants of no listed family are left out."""
+    module = {a: t.rpartition(".")[0] for a, t in zip(cells["assistant"], cells["assistant_target"])}
+    return {a: f for a, m in module.items() for f, fm in families.items() if m == fm}
+
+
+def _p(p: float) -> str:
+    return "" if pd.isna(p) else f"{p:.2g}"
+
+
+def write_paper_agreement(agreement: pd.DataFrame, found: pd.DataFrame, n_label: str, alpha: float,
+                          out: Path) -> dict:
+    """paper_agreement.md (signs per metric × assistant, findings), paper_agreement.csv (the
+    shares, long), paper_agreement_cells.csv (each cell) and paper_findings.csv."""
+    shares = pa.agreement_shares(agreement)
+    agreement.to_csv(out / "paper_agreement_cells.csv", index=False)
+    shares.to_csv(out / "paper_agreement.csv", index=False)
+    found.to_csv(out / "paper_findings.csv")
+    text = shares.apply(lambda r: "not run" if r["n_cells"] == 0 else
+                        f"{r['n_match']}/{r['n_cells']} ({r['share']:.0%})", axis=1)
+    wide = shares.assign(text=text).pivot(index="metric", columns="assistant", values="text")
+    order = list(dict.fromkeys(agreement["assistant"]))
+    wide = wide.reindex(index=TABLE_METRICS + [pa.ALL], columns=order + [pa.ALL])
+    zeros = agreement[agreement["paper"] == 0]
+    zero_cells = ", ".join(f"{r.assistant} {r.metric} {r.pilot}" for r in zeros.itertuples()) or "none"
+    shown = found.assign(p=found["p"].map(_p), n=found["n"].astype(str) + " " + found["n_of"]).drop(columns="n_of")
+    shown = shown.rename(columns={"paper_p": "paper's p"})
+    verdicts = found["verdict"].value_counts()
+    md = [
+        f"# Agreement with the paper's Table 3 and stated findings ({n_label}; the paper: 3)\n",
+        f"## Signs of Table 3 ({n_label})\n",
+        "Share of the paper's Table-3 cells (assistant × twin × metric) whose assisted − solo difference in the "
+        "store has the paper's sign, as agreeing / cells run, per metric and assistant. A paper value of exactly 0 "
+        f"(here: {zero_cells}) agrees when the store's difference is 0 or not Holm-significant (p ≥ {alpha:g}); "
+        "a store difference of 0 against a non-zero paper value disagrees. Magnitudes are not compared: crashes "
+        "are summed over a cell's trials.\n",
+        markdown(wide) + "\n",
+        f"## The paper's findings, re-tested ({n_label}; α = {alpha:g})\n",
+        "Each finding stated in §5.1 (and Table 3's caption) with the test it is checked by; a test holds only in "
+        f"the paper's direction and, where it has a p, at p < {alpha:g}. \"not run\": a cell it needs is not in "
+        "the store. " + ", ".join(f"{v}: {k}" for v, k in verdicts.items()) + ".\n",
+        markdown(shown) + "\n",
+    ]
+    (out / "paper_agreement.md").write_text("\n".join(md))
+    return {"paper_agreement": out / "paper_agreement.md"}
+
+
+def write_table3_by_n(small: pd.DataFrame, full: pd.DataFrame, paper_n: int, trials_per_run: int, alpha: float,
+                      out: Path) -> tuple[dict, dict]:
+    """Table 3 on trials 0..paper_n-1 of every cell (`small`) beside Table 3 on all of them
+    (`full`): table3_by_n.md/.csv and the report's summary line; only a note when the cell runs
+    hold no more than paper_n trials (the two tables would be the same)."""
+    n_small, n_full = trials_per_cell(small), trials_per_cell(full)
+    path = out / "table3_by_n.md"
+    if full.empty or trials_per_run <= paper_n:
+        line = (f"Table 3 at n = {n_full} trials per cell only: the cell runs hold {trials_per_run} trials each, "
+                f"no more than the paper's {paper_n}")
+        path.write_text(f"# Table 3 by number of trials per cell\n\n{line}; table3_assisted_minus_solo.md is "
+                        "that table.\n")
+        (out / "table3_by_n.csv").unlink(missing_ok=True)  # a larger store's, from an earlier report
+        return {"table3_by_n": path}, {"line": line, "metrics": {}}
+    both = pd.concat([small.assign(n_trials=int(small["n"].max())), full.assign(n_trials=int(full["n"].max()))])
+    both.to_csv(out / "table3_by_n.csv", index=False)
+    key = ["assistant", "pilot", "metric"]
+    pair = small.merge(full, on=key, suffixes=("_small", "_full"))
+    sig = lambda p: p < alpha  # noqa: E731
+    count = pair.assign(s=sig(pair["t_p_holm_small"]), f=sig(pair["t_p_holm_full"]),
+                        same=np.sign(pair["diff_small"]) == np.sign(pair["diff_full"]))
+    per = count.groupby("metric")[["s", "f", "same"]].sum().reindex(TABLE_METRICS)
+    per.insert(0, "cells", count.groupby("metric").size().reindex(TABLE_METRICS))
+    per.loc[pa.ALL] = per.sum()
+    per = per.astype(int).rename(columns={"s": f"Holm p < {alpha:g} at n = {n_small}",
+                                          "f": f"Holm p < {alpha:g} at n = {n_full}",
+                                          "same": "same sign at both n"})
+    agree = {n: pa.agreement_shares(pa.sign_agreement(t, alpha)).query("metric == 'all' and assistant == 'all'")
+             .iloc[0] for n, t in ((n_small, small), (n_full, full))}
+
+    def cell(r, side):
+        star = "*" if r[f"t_p_holm_{side}"] < alpha else ""
+        return f"{r[f'diff_{side}']:.{0 if r['metric'] == 'crashes' else 1}f}{star}"
+
+    wide = pd.concat([pair.assign(n=f"n = {n}", text=pair.apply(cell, axis=1, side=side))
+                      for n, side in ((n_small, "small"), (n_full, "full"))])
+    wide["row"] = wide["assistant"] + " / " + wide["pilot"]
+    wide = wide.pivot_table(index="row", columns=["metric", "n"], values="text", aggfunc="first")
+    wide = wide.reindex(columns=pd.MultiIndex.from_product([TABLE_METRICS, [f"n = {n_small}", f"n = {n_full}"]]))
+    wide.columns = [f"{LABELS[m]} {n}" for m, n in wide.columns]
+    wide.index.name = "assistant / pilot"
+    line = (f"Holm-significant Table-3 cells: {per.iloc[-1, 1]} of {per.iloc[-1, 0]} at n = {n_small} trials per "
+            f"cell, {per.iloc[-1, 2]} at n = {n_full}")
+    md = [f"# Table 3 at n = {n_small} and at n = {n_full} trials per cell\n",
+          f"Trials pair across cells by index, so trials 0–{paper_n - 1} of every cell are the "
+          f"paper-sized study (n = {n_small}) inside the store's (n = {n_full}). Holm correction per metric across "
+          f"the cells of each n; * = Holm-corrected paired t-test p < {alpha:g}. {line}.\n",
+          markdown(per) + "\n",
+          "Sign agreement with the paper's Table 3: " + "; ".join(
+              f"n = {n}: {int(a['n_match'])} of {int(a['n_cells'])} cells" for n, a in agree.items()) + ".\n",
+          f"## Assisted − solo, n = {n_small} beside n = {n_full}\n", markdown(wide) + "\n"]
+    path.write_text("\n".join(md))
+    metrics_ = {"n_significant_holm_small_n": float(per.iloc[-1, 1]),
+                "n_significant_holm_full_n": float(per.iloc[-1, 2])}
+    return {"table3_by_n": path}, {"line": line, "metrics": metrics_}
 
 
 def _write_table(df: pd.DataFrame, stem: Path, caption: str) -> dict:
