@@ -154,7 +154,7 @@ def test_agreement_report_is_valid_markdown(tmp_path):
     trials = study()
     t3 = table3(trials)
     write_paper_agreement(pa.sign_agreement(t3, 0.05), pa.findings(evidence(trials)), "n = 30 trials per cell",
-                          0.05, tmp_path)
+                          3, 0.05, tmp_path)
     text = (tmp_path / "paper_agreement.md").read_text()
     assert "n = 30 trials per cell" in text and "(here: sac crashes good_mars)" in text
     blocks = markdown_tables(text)

@@ -226,8 +226,8 @@ def build(cfg: dict) -> dict:
     agreement = pa.sign_agreement(t3, alpha)
     evidence = pa.Evidence(trials, t3, assistant_families(cells, cfg["assistant_families"]), alpha,
                            cfg["alike_within"])
-    written.update(write_paper_agreement(agreement, pa.findings(evidence), n_label, alpha, out))
     paper_n = cfg["paper_n_trials"]
+    written.update(write_paper_agreement(agreement, pa.findings(evidence), n_label, paper_n, alpha, out))
     by_n, summary = write_table3_by_n(table3(first_trials(trials, paper_n)), t3, paper_n,
                                       int(trials.groupby("run_id").size().max()), alpha, out)
     written.update(by_n)
@@ -259,7 +259,7 @@ def _p(p: float) -> str:
     return "" if pd.isna(p) else f"{p:.2g}"
 
 
-def write_paper_agreement(agreement: pd.DataFrame, found: pd.DataFrame, n_label: str, alpha: float,
+def write_paper_agreement(agreement: pd.DataFrame, found: pd.DataFrame, n_label: str, paper_n: int, alpha: float,
                           out: Path) -> dict:
     """paper_agreement.md (signs per metric × assistant, findings), paper_agreement.csv (the
     shares, long), paper_agreement_cells.csv (each cell) and paper_findings.csv."""
@@ -278,7 +278,7 @@ def write_paper_agreement(agreement: pd.DataFrame, found: pd.DataFrame, n_label:
     shown = shown.rename(columns={"paper_p": "paper's p"})
     verdicts = found["verdict"].value_counts()
     md = [
-        f"# Agreement with the paper's Table 3 and stated findings ({n_label}; the paper: 3)\n",
+        f"# Agreement with the paper's Table 3 and stated findings ({n_label}; the paper: {paper_n})\n",
         f"## Signs of Table 3 ({n_label})\n",
         "Share of the paper's Table-3 cells (assistant × twin × metric) whose assisted − solo difference in the "
         "store has the paper's sign, as agreeing / cells run, per metric and assistant. A paper value of exactly 0 "
