@@ -6,6 +6,9 @@ defaults:
   - study: null                # null: the digital-twins grid | a conf/study option: that study, from study.out_dir
   - _self_
 
+tracking:
+  experiment: digital_twins    # the grid's MLflow experiment (experiments/digital_twins.yaml)
+sensitivity_experiment: digital_twins_sensitivity   # its report goes to <out_dir>/sensitivity when present
 out_dir: outputs/reports
 filter: ""                     # extra MLflow filter, e.g. "tags.`vip.sweep_id` = '...'"
 alpha: 0.05                    # significance level of every '*', Holm count and verdict of the report

@@ -32,7 +32,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
-from vip import metrics  # noqa: E402
+from vip import metrics, sensitivity  # noqa: E402
 from vip import paper_agreement as pa  # noqa: E402
 from vip.config import to_container  # noqa: E402
 from vip.differences import TABLE_METRICS, first_trials, ranking, table3, trials_per_cell  # noqa: E402
@@ -67,8 +67,47 @@ def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
         rows.append({"run_id": r.info.run_id, "pilot": t.get("vip.pilot"), "assistant": t.get("vip.assistant"),
                      "crash_predictor": t.get("vip.crash_predictor"), "seed": int(t.get("vip.seed", 0)),
                      "baseline_key": t.get("vip.baseline_key"), "resume_key": t.get("vip.resume_key"),
-                     "assistant_target": r.data.params.get("assistant._target_", "")})
+                     "assistant_target": r.data.params.get("assistant._target_", ""),
+                     "assistant_model": r.data.params.get("assistant.model", ""),
+                     "start_time": r.info.start_time,
+                     **{c: _param(r.data.params, k, c) for c, k in sensitivity.PARAM_KEYS.items()}})
     return pd.DataFrame(rows)
+
+
+def _param(params: dict, key: str, column: str):
+    """A rule parameter of a cell run (a run logged before it existed: that key's old default)."""
+    old_defaults = {"follow": "lagged", "ref_frame_rate_hz": "60.0"}
+    value = params.get(key, old_defaults.get(column))
+    return value if column == "follow" else float(value)
+
+
+def one_rule(cells: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """The cells of the newest run's pilot-response rule, and a note when the experiment holds
+    others (Table 3 never pools trials flown under different rules)."""
+    labelled = sensitivity.with_rules(cells)
+    newest = labelled.sort_values("start_time").iloc[-1]["rule"]
+    others = sorted(set(labelled["rule"]) - {newest})
+    note = (f"the experiment also holds cells of {', '.join(others)}; this report uses '{newest}' (the newest; "
+            "select another with filter=\"params.`trial.follow` = '...'\")") if others else ""
+    return cells[labelled["rule"].to_numpy() == newest], note
+
+
+def solo_checks(cells: pd.DataFrame) -> dict[str, str]:
+    """assistant → "pass" | "fail" for the assistants whose registered model records a solo check
+    (RL and imitation assistants); a model that cannot fly alone is marked, never silently ranked."""
+    from vip import registry
+
+    out = {}
+    for a, model in dict(zip(cells["assistant"], cells["assistant_model"])).items():
+        if not model:
+            continue
+        try:
+            verdict = registry.solo_check(model)
+        except Exception:  # the model's registry is not this store's: nothing to mark
+            verdict = None
+        if verdict:
+            out[a] = verdict
+    return out
 
 
 def per_trial_table(cells: pd.DataFrame) -> pd.DataFrame:
@@ -202,6 +241,11 @@ def build(cfg: dict) -> dict:
     cells = cell_runs(cfg["tracking"].get("experiment", "vip"), cfg.get("filter") or "")
     if cells.empty:
         raise SystemExit("vip.report: error: the store holds no FINISHED cell runs; run cells first (make grid)")
+    cells, note = one_rule(cells)
+    if note:
+        print(f"[vip] report: {note}")
+    checks = solo_checks(cells)
+    failed = sorted(a for a, v in checks.items() if v != "pass")
     trials = per_trial_table(cells)
     trials.to_csv(out / "per_trial_metrics.csv", index=False)
     written = {"per_trial": out / "per_trial_metrics.csv"}
@@ -215,10 +259,14 @@ def build(cfg: dict) -> dict:
     if not t3.empty:
         t3.to_csv(out / "table3_long.csv", index=False)
         written["table3_long"] = out / "table3_long.csv"
-        written.update(_write_table(table3_wide(t3, alpha), out / "table3_assisted_minus_solo",
+        wide = table3_wide(t3, alpha).rename(index={a: f"{a} †" for a in failed})
+        dagger = (f"; † the assistant failed its solo check (it cannot fly the pendulum alone: "
+                  f"{', '.join(failed)})") if failed else ""
+        written.update(_write_table(wide, out / "table3_assisted_minus_solo",
                                     f"Assisted − solo (lower is better), {n_label}; * Holm-corrected paired "
-                                    f"t-test p < {alpha:g}"))
+                                    f"t-test p < {alpha:g}{dagger}"))
         rank = ranking(t3, alpha)
+        rank["solo_check"] = [checks.get(a, "") for a in rank.index]
         written.update(_write_table(rank, out / "ranking", f"Assistants ranked by crash reduction, {n_label}"))
         written["heatmap"] = heatmap(t3, out / "table3_heatmap.png")
         for i, p in enumerate(phase_plots(cells, rank, out)):
@@ -231,6 +279,10 @@ def build(cfg: dict) -> dict:
     by_n, summary = write_table3_by_n(table3(first_trials(trials, paper_n)), t3, paper_n,
                                       int(trials.groupby("run_id").size().max()), alpha, out)
     written.update(by_n)
+    if failed:
+        print(f"[vip] report: failed their solo check (marked † in Table 3, solo_check in the ranking): "
+              f"{', '.join(failed)}")
+    written.update(sensitivity_report(cfg, out / "sensitivity"))
     traces = deflection_traces(cells, list(cfg.get("trace_assistants", [])), cfg.get("trace_person", ""), out)
     if traces:
         written["traces"] = traces
@@ -245,6 +297,26 @@ def build(cfg: dict) -> dict:
         mlflow.log_artifacts(str(out))
     print(f"[vip] report: {len(cells)} cells, {len(trials)} trials → {out}")
     print(f"[vip] report: {summary['line']}")
+    return written
+
+
+def sensitivity_report(cfg: dict, out: Path) -> dict:
+    """The sensitivity experiment's figure and tables (`vip.sensitivity`), when the store holds it."""
+    from mlflow.tracking import MlflowClient
+
+    name = cfg.get("sensitivity_experiment")
+    if not name or MlflowClient().get_experiment_by_name(name) is None:
+        return {}
+    cells = cell_runs(name)
+    if cells.empty:
+        return {}
+    trials = per_trial_table(cells)
+    for c in sensitivity.RULE_COLUMNS:
+        trials[c] = trials["run_id"].map(dict(zip(cells["run_id"], cells[c])))
+    written = sensitivity.write(trials, assistant_families(cells, cfg["assistant_families"]), cfg["alpha"],
+                                cfg["alike_within"], out)
+    print(f"[vip] report: sensitivity, {len(cells)} cells under {trials.groupby(list(sensitivity.RULE_COLUMNS)).ngroups} "
+          f"rules → {out}")
     return written
 
 
