@@ -13,6 +13,7 @@ from __future__ import annotations
 import tempfile
 import time
 
+import numpy as np
 import pandas as pd
 from mlflow.entities import Metric, RunTag
 from mlflow.exceptions import MlflowException
@@ -32,11 +33,14 @@ def read_per_trial(client: MlflowClient, run_id: str) -> pd.DataFrame:
 def difference_metrics(assisted: pd.DataFrame, solo: pd.DataFrame) -> dict[str, float]:
     """diff_<m> and diff_p_<m> for every metric column shared by the two per-trial frames."""
     agg_a, agg_s = metrics.aggregate(assisted), metrics.aggregate(solo)
-    stats = metrics.paired_differences(assisted, solo, n_resamples=100)
+    solo = solo.loc[assisted.index]
     out = {}
-    for m in stats.index:
+    for m in [c for c in assisted.columns if c in solo.columns]:
+        # only the t-test: the report computes the rest (Wilcoxon, bootstrap) once, for every cell
+        a, b = assisted[m].to_numpy(float), solo[m].to_numpy(float)
+        ok = ~(np.isnan(a) | np.isnan(b))
         out[f"diff_{m}"] = float(agg_a[m] - agg_s[m])
-        out[f"diff_p_{m}"] = float(stats.loc[m, "t_p"])
+        out[f"diff_p_{m}"] = metrics.paired_t_p(a[ok], b[ok])[0]
     return out
 
 

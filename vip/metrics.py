@@ -269,7 +269,8 @@ def bootstrap_ci(diff, seed: int = 0, n_resamples: int = 2000, level: float = 0.
     return float(lo), float(hi)
 
 
-def _ttest_p(a: np.ndarray, b: np.ndarray) -> tuple[float, str]:
+def paired_t_p(a: np.ndarray, b: np.ndarray) -> tuple[float, str]:
+    """Paired two-tailed t-test p of a − b (NaN with a note when n < 2 or the differences are constant)."""
     diff = a - b
     if diff.size < 2:
         return float("nan"), "t: n < 2"
@@ -310,7 +311,7 @@ def paired_differences(assisted: pd.DataFrame, solo: pd.DataFrame, seed: int = 0
         ok = ~(np.isnan(a) | np.isnan(b))
         a, b = a[ok], b[ok]
         diff = a - b
-        t_p, t_note = _ttest_p(a, b)
+        t_p, t_note = paired_t_p(a, b)
         w_p, w_note = _wilcoxon_p(diff)
         lo, hi = bootstrap_ci(diff, seed=seed, n_resamples=n_resamples)
         rows[col] = {
