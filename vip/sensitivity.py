@@ -161,9 +161,21 @@ def findings_by_rule(trials: pd.DataFrame, families: dict[str, str], alpha: floa
         ev = pa.Evidence(g, table3(g), families, alpha, alike_within)
         cols[rule] = pa.findings(ev)["verdict"]
     out = pd.DataFrame(cols)
+    out.loc["table3_crash_signs"] = {rule: _crash_signs(g, alpha) for rule, g in t.groupby("rule", sort=False)}
     statements = pa.findings(pa.Evidence(t.iloc[:0], table3(t.iloc[:0]), families, alpha, alike_within))["statement"]
+    statements["table3_crash_signs"] = "Crash cells of the paper's Table 3 whose sign the store reproduces"
     out.insert(0, "statement", statements.reindex(out.index))
     return out
+
+
+def _crash_signs(trials: pd.DataFrame, alpha: float) -> str:
+    """'k/n' crash cells of the paper's Table 3 with the paper's sign (vip.paper_agreement's rule)."""
+    from vip import paper_agreement as pa
+    from vip.differences import table3
+
+    cells = pa.sign_agreement(table3(trials), alpha)
+    done = cells[cells["metric"] == "crashes"]["match"].dropna()
+    return f"{int(done.sum())}/{len(done)}"
 
 
 def write(trials: pd.DataFrame, families: dict[str, str], alpha: float, alike_within: float, out: Path) -> dict:
