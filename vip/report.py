@@ -145,6 +145,27 @@ def table3_wide(t3: pd.DataFrame, alpha: float) -> pd.DataFrame:
     return wide.reindex(columns=TABLE_METRICS, level=0)
 
 
+def table3_paper_layout(t3: pd.DataFrame, alpha: float) -> pd.DataFrame:
+    """The paper's Table 3 layout: one row per assistant, one column per metric, each cell
+    "G / M / B" of the MARS twins over (in a second line) the VIP twins; '*' = Holm p < alpha,
+    '–' = not run."""
+    def value(a: str, m: str, pilot: str) -> str:
+        r = t3[(t3["assistant"] == a) & (t3["metric"] == m) & (t3["pilot"] == pilot)]
+        if r.empty:
+            return "–"
+        r = r.iloc[0]
+        text = f"{r['diff']:.0f}" if m == "crashes" else f"{r['diff']:.1f}"
+        return text + ("*" if r["t_p_holm"] < alpha else "")
+
+    rows = {}
+    for a in dict.fromkeys(t3["assistant"]):
+        rows[a] = {LABELS[m]: "<br>".join(" / ".join(value(a, m, f"{g}_{task}") for g in ("good", "med", "bad"))
+                                          for task in ("mars", "vip")) for m in TABLE_METRICS}
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index.name = "assistant"
+    return out
+
+
 def heatmap(t3: pd.DataFrame, path: Path) -> Path:
     fig, axes = plt.subplots(1, len(TABLE_METRICS), figsize=(3.2 * len(TABLE_METRICS), 0.35 * t3["assistant"].nunique() + 2))
     for ax, m in zip(np.atleast_1d(axes), TABLE_METRICS):
@@ -265,6 +286,13 @@ def build(cfg: dict) -> dict:
         written.update(_write_table(wide, out / "table3_assisted_minus_solo",
                                     f"Assisted − solo (lower is better), {n_label}; * Holm-corrected paired "
                                     f"t-test p < {alpha:g}{dagger}"))
+        layout = table3_paper_layout(t3, alpha).rename(index={a: f"{a} †" for a in failed})
+        layout.to_csv(out / "table3_paper_layout.csv")
+        (out / "table3_paper_layout.md").write_text(
+            f"Assisted − solo in the paper's layout, {n_label}: each cell Good / Medium / Bad twin, MARS twins "
+            f"on the first line, VIP twins on the second; * Holm-corrected paired t-test p < {alpha:g}{dagger}\n\n"
+            f"{markdown(layout)}\n")
+        written["table3_paper_layout"] = out / "table3_paper_layout.md"
         rank = ranking(t3, alpha)
         rank["solo_check"] = [checks.get(a, "") for a in rank.index]
         written.update(_write_table(rank, out / "ranking", f"Assistants ranked by crash reduction, {n_label}"))
