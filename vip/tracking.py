@@ -77,6 +77,9 @@ def check_reachable(tracking: Mapping, timeout_s: float = 10.0) -> None:
         _ANSWERED.add(uri)
 
 
+EXPERIMENT_KIND = "mlflow.experimentKind"  # MLflow 3's experiment-kind tag
+
+
 def prepare_store(tracking: Mapping) -> str:
     """Point MLflow at the configured store, creating the store and experiment if needed.
 
@@ -99,7 +102,8 @@ def prepare_store(tracking: Mapping) -> str:
         root_path = Path(str(root))
         location = str(root_path) if "://" in str(root) else (root_path.resolve() / name).as_uri()
     try:
-        return client.create_experiment(name, artifact_location=location)
+        # The kind tells MLflow 3's UI to open on the runs table, not on its GenAI trace pages.
+        return client.create_experiment(name, artifact_location=location, tags={EXPERIMENT_KIND: "custom_model_development"})
     except mlflow.exceptions.MlflowException:
         return client.get_experiment_by_name(name).experiment_id  # created meanwhile
 
