@@ -25,7 +25,7 @@ def store(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("report")
     r = run(tmp, "vip.run", "-m", "experiment=smoke", "trial.duration_s=4")
     assert r.returncode == 0, r.stderr[-2000:]
-    r = run(tmp, "vip.report")
+    r = run(tmp, "vip.report", "tracking.experiment=vip")  # the smoke sweep logs to the default experiment
     assert r.returncode == 0, r.stderr[-2000:]
     mlflow.set_tracking_uri(f"sqlite:///{tmp}/outputs/mlflow.db")
     return tmp

@@ -29,7 +29,8 @@ def trials() -> pd.DataFrame:
     assistants = {"none": None, "pd": PDAssistant(), "pd_firm": PDAssistant(kp=0.6, kd=0.25, name="pd_firm")}
     frames = []
     for name in PILOTS:
-        logs = simulate_cells(PhysicsParams(), TrialParams(n_trials=N_TRIALS, duration_s=15.0, seed=3),
+        trial = TrialParams(n_trials=N_TRIALS, duration_s=15.0, seed=3, follow="lagged")
+        logs = simulate_cells(PhysicsParams(), trial,
                               human_pilot(name.split("_")[1], 0), list(assistants.values()))
         for assistant, log in zip(assistants, logs):
             pt = metrics.per_trial(log.to_frame()).reset_index()
@@ -94,7 +95,7 @@ def test_holm_is_per_metric_across_every_cell(t3):
 
 
 def test_wide_table_marks_exactly_the_holm_significant_cells(t3):
-    wide = report.table3_wide(t3)
+    wide = report.table3_wide(t3, 0.05)
     assert list(wide.columns.get_level_values(0).unique()) == report.TABLE_METRICS
     assert set(wide.columns.get_level_values(1)) == set(PILOTS)
     for r in t3.itertuples():
@@ -107,7 +108,7 @@ def test_wide_table_marks_exactly_the_holm_significant_cells(t3):
 
 
 def test_ranking_orders_assistants_by_mean_crash_difference_over_pilots(t3):
-    rank = report.ranking(t3)
+    rank = report.ranking(t3, 0.05)
     mean_diff = t3.pivot_table(index="assistant", columns="metric", values="diff", aggfunc="mean")
     expected = mean_diff.sort_values(["crashes", "pct_destab", "mean_abs_theta_deg"]).index.tolist()
     assert rank.index.tolist() == expected
