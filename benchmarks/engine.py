@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from vip.policies.analytic import PDAssistant, PDPilot
-from vip.policies.base import OMEGA, THETA, StatelessPolicy, window_samples
+from vip.sim.policy import OMEGA, THETA, StatelessPolicy, window_samples
 from vip.sim.engine import CrashGate, TrialParams, simulate
 from vip.sim.physics import PhysicsParams
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from vip.data import synthetic
-from vip.policies.base import Policy
+from vip.sim.policy import Policy
 from vip.sim.engine import TrialParams, simulate
 from vip.sim.physics import PhysicsParams
 

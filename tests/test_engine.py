@@ -7,7 +7,7 @@ import pytest
 
 from vip.data.synthetic import human_pilot
 from vip.policies.analytic import PDAssistant, PDPilot
-from vip.policies.base import D, OMEGA, THETA, StatelessPolicy, window_samples
+from vip.sim.policy import D, OMEGA, THETA, StatelessPolicy, window_samples
 from vip.sim.engine import CrashGate, TrialParams, simulate, simulate_cells
 from vip.sim.log import TrialLog
 from vip.sim.physics import PhysicsParams

@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 from vip import registry, tracking
 from vip.config import ConfigError, build_policy
 from vip.models import store as model_store
-from vip.policies.base import StatelessPolicy
+from vip.sim.policy import StatelessPolicy
 from vip.policies.rl import observation
 from vip.registry import ModelNotRegistered
 from vip.train import CONF_DIR, validate_train

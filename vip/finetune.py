@@ -40,7 +40,7 @@ from typing import Mapping
 import numpy as np
 
 from vip.config import ConfigError, to_container
-from vip.policies.base import OMEGA, THETA
+from vip.sim.policy import OMEGA, THETA
 
 ALIAS = "hitl"
 ORIGINAL_ALIAS = "original"

@@ -32,7 +32,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from vip.config import physics_from
 from vip.data import loaders, schema, synthetic
-from vip.policies.base import D, DESTAB, OMEGA, THETA
+from vip.sim.policy import D, DESTAB, OMEGA, THETA
 from vip.sim import physics
 from vip.sim.engine import trial_generators
 

@@ -54,7 +54,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from scipy.special import ndtr
 
-from vip.policies.base import OMEGA, THETA, window_samples
+from vip.sim.policy import OMEGA, THETA, window_samples
 
 GROUP_NAMES = ("good", "medium", "bad")
 LEVEL_OF_GROUP = {"good": "Good", "medium": "Medium", "bad": "Bad"}

@@ -8,7 +8,7 @@ length and the units without any caller-side conversion. Each network therefore 
 * per-feature z-score statistics of the inputs and of the target as buffers
   (`fit_normalization`), so a logged module needs nothing else to act;
 * what it was trained for: `sample_rate_hz`, `window_s`, `future_s`, `n_steps` (samples per
-  window, `vip.policies.base.window_samples`), and where it came from (`arch`, `subset`,
+  window, `vip.sim.policy.window_samples`), and where it came from (`arch`, `subset`,
   `source`), read by the adapter to ask the engine for the right window.
 
 `forward(x)` maps raw windows (B, n_steps, 3) to raw deflections (B,); `forward_normalized`
@@ -39,7 +39,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from vip.policies.base import window_samples
+from vip.sim.policy import window_samples
 
 FEATURES = ("theta_rad", "omega_rad_s", "d")
 N_FEATURES = len(FEATURES)

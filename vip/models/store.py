@@ -145,7 +145,7 @@ def load_network(path: str | Path):
 def network_example(module) -> np.ndarray:
     """A small input batch of the network's shape (B, W, F), for the logged signature."""
     from vip.models import crash_gru, dl_common
-    from vip.policies.base import window_samples
+    from vip.sim.policy import window_samples
 
     if isinstance(module, crash_gru.CrashGRU):  # its window does not include the current sample
         shape = (window_samples(module.window_s, module.sample_rate_hz, include_current=False), crash_gru.N_FEATURES)

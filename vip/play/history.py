@@ -1,7 +1,7 @@
 """The per-step history a real-time trial keeps, and policy windows cut from it.
 
 Same rule as the lockstep engine (`vip.sim.engine`), for one trial: rows [θ, ω, d, destab]
-(`vip.policies.base` columns) appended after every 5-ms step; a policy with `sample_rate_hz` r
+(`vip.sim.policy` columns) appended after every 5-ms step; a policy with `sample_rate_hz` r
 updates on every `every = round(1/(r·dt))`-th step and sees its `window_samples` newest samples
 taken every `every` steps, oldest first. After a reset (trial start or crash) the whole reach of
 every window is refilled with the reset state (d = 0), so no model sees the state from before a
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vip.policies.base import D, DESTAB, OMEGA, THETA
+from vip.sim.policy import D, DESTAB, OMEGA, THETA
 
 
 class Schedule:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vip.policies.base import OMEGA, THETA, StatelessPolicy
+from vip.sim.policy import OMEGA, THETA, StatelessPolicy
 
 
 class PDPilot(StatelessPolicy):

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from vip.policies.base import D, OMEGA, THETA, StatelessPolicy, unique_rows, window_samples
+from vip.sim.policy import D, OMEGA, THETA, StatelessPolicy, unique_rows, window_samples
 from vip.sim.physics import is_destabilizing
 
 TRAIN_COMMAND = "python -m vip.train model=crash/gru"

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vip.policies.base import D, OMEGA, THETA, unique_rows, window_samples
+from vip.sim.policy import D, OMEGA, THETA, unique_rows, window_samples
 
 INPUT_COLUMNS = (THETA, OMEGA, D)  # the order of vip.models.dl_common.FEATURES
 NOISE_BLOCK = 256  # updates of (u, z) drawn at once per trial

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from vip.models.store import sb3_class, sb3_policy_from_zip  # noqa: F401  (sb3_class: the trainers' import)
-from vip.policies.base import OMEGA, THETA, StatelessPolicy
+from vip.sim.policy import OMEGA, THETA, StatelessPolicy
 
 
 class SB3Actor:

@@ -32,7 +32,7 @@ from typing import Sequence
 
 import numpy as np
 
-from vip.policies.base import D, DESTAB, OMEGA, THETA, Policy
+from vip.sim.policy import D, DESTAB, OMEGA, THETA, Policy
 from vip.sim import physics
 from vip.sim.log import TrialLog
 from vip.sim.trigger import ACTOR_PILOT, GateParams, make_follower, triggered

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from vip.policies.base import window_samples
+from vip.sim.policy import window_samples
 from vip.sim.physics import is_destabilizing
 
 PHASE_BALANCE = 3

@@ -1,7 +1,7 @@
 """Windowed training data for the deflection regressors, at the data's own sample rate.
 
 Why this shape: a model acts in the engine at its training rate on the last `n_steps` samples
-(`vip.policies.base.window_samples(window_s, rate)`: 0 s → 1, 0.2 s at 50 Hz → 11), so the
+(`vip.sim.policy.window_samples(window_s, rate)`: 0 s → 1, 0.2 s at 50 Hz → 11), so the
 windows here are cut from the recordings at the same rate and with the same layout —
 [θ rad, ω rad/s, d VIP sign] per sample, oldest → newest — and the target is the deflection
 `n_future` samples after the window's newest one (`max(1, round(future_s·rate))`: "next sample"
@@ -33,7 +33,7 @@ import pandas as pd
 from numpy.lib.stride_tricks import sliding_window_view
 
 from vip.models.dl_common import FEATURES
-from vip.policies.base import window_samples
+from vip.sim.policy import window_samples
 
 PHASE_BALANCE = 3
 SUBSETS: dict[str, tuple[str, ...]] = {

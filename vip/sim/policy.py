@@ -1,4 +1,4 @@
-"""The one Policy protocol every pilot, assistant and crash predictor follows.
+"""The one Policy protocol every pilot, assistant and crash predictor follows (owned by the engine, so it lives in sim/).
 
 The engine keeps a per-trial history of physics steps (200 Hz) with the columns of `HISTORY_COLUMNS`
 and hands each policy, at the policy's own `sample_rate_hz`, a window of the last
