@@ -104,7 +104,7 @@ class DLPolicy:
 def train_command_for(model: str) -> str:
     """The command that produces `model`: a zoo name → its vip.train line; a twin role → selection."""
     from vip.registry import parse
-    from vip.training.dl import command_for
+    from vip.models.zoo import command_for
 
     name, _, _ = parse(model)
     return command_for(name) or SELECT_COMMAND
