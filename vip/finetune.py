@@ -41,66 +41,15 @@ import numpy as np
 
 from vip.config import ConfigError, to_container
 from vip.sim.policy import OMEGA, THETA
+from vip.study_models import (ALIAS, ORIGINAL_ALIAS, finetuned_policy_config,  # noqa: F401
+                               original_policy_config, registered_name)
 
-ALIAS = "hitl"
-ORIGINAL_ALIAS = "original"
 KINDS = ("pd", "rl", "sac_airl", "dl")
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 
 # ---------------------------------------------------------------------------------------------
 # Names and configs
-
-def registered_name(entry: Mapping) -> str:
-    """The registered model a study assistant lives under (PD: `vip-pd-<label>`)."""
-    if entry.get("registered_name"):
-        return str(entry["registered_name"])
-    pol = entry["policy"]
-    if pol.get("model"):
-        from vip.registry import parse
-
-        return parse(str(pol["model"]))[0]
-    if entry.get("kind") == "pd":
-        return "vip-pd-" + str(entry.get("label", pol.get("name", "pd"))).lower().replace(" ", "-")
-    raise ConfigError(f"study assistant {entry.get('label')!r} has no registered model: set registered_name")
-
-
-def finetuned_policy_config(entry: Mapping, alias: str = ALIAS) -> dict:
-    """The policy config of the assistant's fine-tuned version (alias `hitl`)."""
-    if entry.get("finetuned_policy"):
-        return dict(entry["finetuned_policy"])
-    pol = dict(entry["policy"])
-    uri = f"models:/{registered_name(entry)}@{alias}"
-    if entry.get("kind") == "pd":
-        return {"name": f"{pol.get('name', 'pd')}_{alias}", "_target_": "vip.finetune.registered_pd", "model": uri,
-                "sample_rate_hz": pol.get("sample_rate_hz", 50.0)}
-    pol["model"] = uri
-    pol["name"] = f"{pol.get('name', 'assistant')}_{alias}"
-    return pol
-
-
-def original_policy_config(entry: Mapping) -> dict:
-    """The assistant's original policy config. A bare registered name means "newest version",
-    which after fine-tuning would be the `hitl` version; `finetune` therefore pins the version it
-    started from with alias `original`, and a bare name resolves to that alias when it exists."""
-    pol = dict(entry["policy"])
-    uri = pol.get("model")
-    if not uri:
-        return pol
-    from vip.registry import parse
-
-    name, alias, version = parse(str(uri))
-    if alias is None and version is None:
-        from mlflow.exceptions import MlflowException
-        from mlflow.tracking import MlflowClient
-
-        try:
-            MlflowClient().get_model_version_by_alias(name, ORIGINAL_ALIAS)
-            pol["model"] = f"models:/{name}@{ORIGINAL_ALIAS}"
-        except MlflowException:
-            pass
-    return pol
-
 
 def pin_original(entry: Mapping) -> None:
     """Before registering a `hitl` version: give the version a bare name refers to now alias `original`."""

@@ -80,7 +80,7 @@ def assistant_key(study: Mapping, participant: str, which: int) -> str:
 
 def policy_config(study: Mapping, key: str, version: str | None = None) -> dict:
     """The assistant's policy config; for version 'hitl' its fine-tuned version's config."""
-    from vip.finetune import finetuned_policy_config, original_policy_config
+    from vip.study_models import finetuned_policy_config, original_policy_config
 
     entry = study["assistants"][key]
     if version is None:
