@@ -47,7 +47,7 @@ airl:                          # imitation.algorithms.adversarial.airl.AIRL(...)
     normalize_input_layer: RunningNorm
 budget:
   quick:
-    timesteps: 4096
+    timesteps: 32768           # 128 rounds; seed 0: 16 384 → 23.5° (fails), 24 576 → 7.3°, 32 768 → 6.0° (seed 1: 8.1°), 40 960 → 9.5°
   paper:
     timesteps: 150000          # REF: 300 000 (~2× the time; halved to fit the 45-min paper profile)
 evaluate:                      # after training: the policy flies solo in the engine
