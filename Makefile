@@ -9,6 +9,8 @@ PROFILE ?= quick
 GRID_TRIALS_paper := 30
 GRID_TRIALS_quick := 10
 GRID_TRIALS ?= $(GRID_TRIALS_$(PROFILE))
+# extra Hydra overrides for the smoke, grid and sensitivity sweeps (e.g. RUN_ARGS="trial.duration_s=2")
+RUN_ARGS ?=
 # synthetic population: full (34 + 31 people, ~40 s) or quick (a few people, for tests)
 DATA_SIZE ?= full
 MARS_DATA := outputs/data/mars/data_all.csv
@@ -42,7 +44,7 @@ data-report: data ## calibration of the synthetic population vs the paper's Tabl
 	$(PY) -m vip.data.proficiency outputs/data/mars/data_all.csv outputs/data/mars/overall_proficiency.csv
 
 smoke: setup ## the analytic baselines: PD pilot solo and with a PD assistant, 3 seeds, 2 workers
-	$(PY) -m vip.run -m experiment=smoke
+	$(PY) -m vip.run -m experiment=smoke $(RUN_ARGS)
 
 models: data ## train and register the DL zoo, the five RL/imitation assistants, the crash predictor
 	$(PY) -m vip.train -m experiment=dl_zoo profile=$(PROFILE)
@@ -52,15 +54,15 @@ pilots: models ## pick the MARS twins by k-means, train the VIP twins and the Go
 	$(PY) -m vip.select_pilots --profile $(PROFILE)
 
 grid: ## the digital-twins study: 6 pilots × (21 assistants + solo), GRID_TRIALS × 30-s trials per cell
-	$(PY) -m vip.run -m experiment=digital_twins trial.n_trials=$(GRID_TRIALS)
+	$(PY) -m vip.run -m experiment=digital_twins trial.n_trials=$(GRID_TRIALS) $(RUN_ARGS)
 
 sensitivity: ## the answer under 11 pilot-response rules: 6 twins × 9 assistants, 10 trials per cell
-	$(PY) -m vip.run -m experiment=digital_twins_sensitivity
+	$(PY) -m vip.run -m experiment=digital_twins_sensitivity $(RUN_ARGS)
 
 grid-full: ## the appendix grid (26 assistants): trains the five extra DL assistants, then runs it
 	$(PY) -m vip.train -m experiment=dl_zoo_extra profile=$(PROFILE)
 	$(PY) -m vip.train model=dl/mlp model.subset=good model.window_s=0 profile=$(PROFILE)
-	$(PY) -m vip.run -m experiment=digital_twins_full trial.n_trials=$(GRID_TRIALS)
+	$(PY) -m vip.run -m experiment=digital_twins_full trial.n_trials=$(GRID_TRIALS) $(RUN_ARGS)
 
 report: ## Table 1, Table 3, statistics, ranking and figures from the MLflow store → outputs/reports/
 	$(PY) -m vip.report
@@ -89,8 +91,10 @@ hitl-sim: setup ## the human-subject study without people: 4 synthetic participa
 play: setup ## interactive VIP for a person (joystick or arrow keys)
 	$(PY) -m vip.play
 
-bench: setup ## benchmarks: engine (wall vs network forward time), data generation, per-cell analysis, real-clock loop
+bench: setup ## benchmarks: engine (wall vs network forward time), inference runtimes, data generation, per-cell analysis, real-clock loop
+	$(PY) -m pip install -q -e ".[bench]"
 	$(PY) benchmarks/engine.py
+	$(PY) benchmarks/inference.py --skip compile
 	$(PY) benchmarks/data_generation.py
 	$(PY) benchmarks/analysis.py
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) benchmarks/play.py
