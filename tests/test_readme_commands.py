@@ -137,8 +137,10 @@ def repo_copy(tmp_path: Path) -> Path:
                            text=True, check=True).stdout.split()
     for f in files:
         src = ROOT / f
-        if src.is_file():
-            (dest / f).parent.mkdir(parents=True, exist_ok=True)
+        (dest / f).parent.mkdir(parents=True, exist_ok=True)
+        if src.is_symlink():  # conf/experiment → ../experiments
+            (dest / f).symlink_to(os.readlink(src))
+        elif src.is_file():
             shutil.copy2(src, dest / f)
     (dest / ".venv").symlink_to(ROOT / ".venv")
     return dest
