@@ -1,0 +1,318 @@
+"""The co-performance step: one rule, shared by the lockstep engine and the real-time loop.
+
+A `CoPerformance` owns R rows (trials) of one call: their state (θ, ω), the history the policies'
+windows are cut from (`vip.sim.policy`), each trial's own draws, the pilot-response rule's state
+(`vip.sim.trigger`) and the log (`vip.sim.log.TrialLog`). Why one class: the study with people
+and the simulated grid must execute, log and reset by the same rule, not by two copies of it.
+
+Per 5-ms step n, in this order:
+1. `sense`: every policy at its own rate (`Schedule`), its output held in between — pilots, then
+   assistants (a pure one lazily, below), then the crash predictor: gated (`CrashGate.evaluate`),
+   only on rows with safe < |θ| ≤ danger, where it can change the decision; alarm = its
+   probability > threshold (NaN, not evaluated, is no alarm); then triggered
+   (`vip.sim.trigger.triggered`);
+2. `follow`: the executed deflection d and its actor by the follow rule (`trial.follow`) on the
+   pilot's action and the assistant's suggestions, clipped to [−1, 1]; a row without an assistant
+   executes the pilot's own action;
+3. `advance`: the destabilizing flag, `TrialLog.record`, `physics.step`, the new state and d
+   appended to the history; on a crash: `log.crash`, the trial's next reset angle from its pool,
+   the rule's episode ends (`end_episode`), the alarm clears, every policy's `on_crash`, and the
+   history's reach refilled with the reset state (d = 0), so no window sees the crash.
+`step` is 1–3. A caller with a person in the loop runs `sense`, decides d itself (or by
+`follow`), and ends with `advance`; a pilot given as None is such a caller's: it sets `pilot_out`.
+
+Work not done: an assistant's suggestion a_m can only be executed if step m is triggered — under
+lagged a_{n−δ} is used at n only when n − δ ≥ s, the start of the running episode, so step n − δ
+is itself triggered; under onset a_n is used at triggered n; under ref a_n is queued or executed
+only at triggered n. A *pure* assistant (`policy.pure`: its output depends on its window only, no
+generator, no state) is therefore evaluated, with `trial.assistant_evaluate: gated` (default), only
+for the rows triggered at some step of its update interval, on the window of its update step
+(which the history still holds; a row that crashes before it was needed is evaluated before the
+reset overwrites its window). Every executed deflection is the one full evaluation gives; the
+log's assistant_action is NaN where the assistant was not evaluated (`always` evaluates all rows).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from vip.sim import physics
+from vip.sim.log import TrialLog
+from vip.sim.policy import D, DESTAB, OMEGA, THETA, Policy
+from vip.sim.trigger import ACTOR_PILOT, GateParams, make_follower, triggered
+
+
+@dataclass(frozen=True)
+class TrialParams:
+    """Per-trial constants of the co-performance model (see conf/trial/default.yaml)."""
+
+    n_trials: int = 3
+    duration_s: float = 30.0
+    seed: int = 0
+    first_trial: int = 0
+    acceptance_prob: float = 0.8
+    reaction_delay_s: float = 0.4
+    reaction_delay_jitter_s: float = 0.05
+    execution_noise: float = 0.05
+    follow: str = "ref"  # how the pilot executes suggestions: see vip.sim.trigger
+    ref_frame_rate_hz: float = 60.0  # follow=ref: REF's frame clock (one physics step per frame)
+    pilot_noise: bool | None = None  # noise on the pilot's own actions in assisted cells; None: on under ref
+    assistant_evaluate: str = "gated"  # "gated": a pure assistant only where its suggestion can be used; "always"
+
+
+@dataclass(frozen=True)
+class CrashGate:
+    """A crash predictor and how it is evaluated."""
+
+    predictor: Policy
+    gate: GateParams = GateParams()
+    evaluate: str = "gated"  # "gated": only where it can change the decision; "always"
+
+
+def trial_generators(seed: int, trial_index: int) -> dict[str, np.random.Generator]:
+    """Independent streams of one trial, derived from (run seed, trial index) only.
+
+    Never from the assistant: trial i of every cell of a pilot shares its initial state, resets,
+    acceptance/noise/delay draws and the pilot's own noise, so assisted and solo trials pair."""
+    ss = np.random.SeedSequence(entropy=int(seed), spawn_key=(int(trial_index),))
+    engine, pilot, assistant, crash = ss.spawn(4)
+    return {
+        "engine": np.random.default_rng(engine),
+        "pilot": np.random.default_rng(pilot),
+        "assistant": np.random.default_rng(assistant),
+        "crash_predictor": np.random.default_rng(crash),
+    }
+
+
+def engine_draws(p: physics.PhysicsParams, trial: TrialParams, engines: Sequence[np.random.Generator], n_steps: int):
+    """The engine's own draws per trial, in a fixed order (independent of the cell's policies):
+    initial θ (rad), a pool of reset θ, and per step u (acceptance), ε (execution noise) and τ (s)."""
+    R, N = len(engines), n_steps
+    n_pool = N // 10 + 10
+    theta0, reset_pool = np.empty(R), np.empty((R, n_pool))
+    accept_u, noise, tau = np.empty((R, N)), np.empty((R, N)), np.empty((R, N))
+    for i, e in enumerate(engines):
+        theta0[i] = physics.draw_reset_theta(p, e)
+        reset_pool[i] = physics.draw_reset_theta(p, e, size=n_pool)
+        accept_u[i] = e.uniform(size=N)
+        noise[i] = e.uniform(-trial.execution_noise, trial.execution_noise, size=N)
+        tau[i] = trial.reaction_delay_s + e.uniform(
+            -trial.reaction_delay_jitter_s, trial.reaction_delay_jitter_s, size=N
+        )
+    return theta0, reset_pool, accept_u, noise, tau
+
+
+class Schedule:
+    """When a policy updates (every `every` steps) and which history rows make its window."""
+
+    def __init__(self, policy: Policy, dt_s: float):
+        self.every = max(1, int(round(1.0 / (policy.sample_rate_hz * dt_s))))
+        self.offsets = self.every * np.arange(policy.window_samples - 1, -1, -1)
+        self.span = int(self.offsets[0]) + 1
+
+    def due(self, n: int) -> bool:
+        return n % self.every == 0
+
+
+class Served:
+    """One distinct policy object of a call and the rows it serves (global indices, ascending)."""
+
+    def __init__(self, role: str, policy: Policy, rows: np.ndarray, n_rows: int, dt_s: float):
+        self.role, self.policy, self.rows = role, policy, rows
+        self.updated_at = 0  # step of the last update
+        self.lazy = False  # assistants: evaluated only on the rows that need the output
+        self.fresh = np.zeros(rows.size, dtype=bool)  # lazy: rows evaluated since the last update
+        self.seconds, self.calls, self.rows_evaluated = 0.0, 0, 0  # profiling (the engine's `stats`)
+        self.schedule = Schedule(policy, dt_s)
+        contiguous = rows.size and rows[-1] - rows[0] + 1 == rows.size
+        self.sel = slice(int(rows[0]), int(rows[-1]) + 1) if contiguous else rows  # fast path: a slice
+        self.mask = np.zeros(n_rows, dtype=bool)
+        self.mask[rows] = True
+
+    def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        t = time.perf_counter()
+        out = self.policy.act(window, rows)
+        self.seconds += time.perf_counter() - t
+        self.calls += 1
+        self.rows_evaluated += len(rows)
+        return out
+
+    @classmethod
+    def of(cls, role: str, per_cell: list, B: int, dt_s: float) -> list["Served"]:
+        """Group the cells by policy object (None = no policy): one entry per distinct object."""
+        cells: dict[int, list[int]] = {}
+        for c, pol in enumerate(per_cell):
+            if pol is not None:
+                cells.setdefault(id(pol), []).append(c)
+        n_rows = len(per_cell) * B
+        return [cls(role, per_cell[cs[0]], (np.asarray(cs)[:, None] * B + np.arange(B)).ravel(), n_rows, dt_s)
+                for cs in cells.values()]
+
+
+class CoPerformance:
+    """C cells × B = `trial.n_trials` rows, cell-major: cell c owns rows c·B … c·B+B−1, and row
+    c·B+i is trial `first_trial`+i with its own generators (`trial_generators`).
+
+    `pilots[c]`, `assistants[c]`: cell c's policies (an assistant None: a solo cell; a pilot None:
+    the caller sets `pilot_out`). Each distinct object is reset once with the generators of all
+    rows and called once per update for the rows of its cells (by global index). `reach`: history
+    rows that a reader outside the kernel cuts windows from (`window`)."""
+
+    def __init__(self, p: physics.PhysicsParams, trial: TrialParams, pilots: Sequence[Policy | None],
+                 assistants: Sequence[Policy | None], crash_gate: CrashGate | None = None, reach: int = 1):
+        C, B = len(assistants), trial.n_trials
+        R = C * B
+        N = int(round(trial.duration_s / p.dt_s))
+        self.p, self.trial, self.n_rows, self.n_steps = p, trial, R, N
+        self.all_rows = np.arange(R)
+        self.gens = [trial_generators(trial.seed, trial.first_trial + r % B) for r in range(R)]
+        theta0, self.reset_pool, self.accept_u, self.noise, self.tau = engine_draws(
+            p, trial, [g["engine"] for g in self.gens], N)
+        self.n_resets = np.zeros(R, dtype=np.int64)
+
+        self.pilots = Served.of("pilot", list(pilots), B, p.dt_s)
+        self.helpers = Served.of("assistant", list(assistants), B, p.dt_s)
+        for u in self.helpers:
+            u.lazy = trial.assistant_evaluate == "gated" and bool(getattr(u.policy, "pure", False))
+        self.lazy = [u for u in self.helpers if u.lazy]
+        self.served = self.pilots + self.helpers
+        self.gate_user = None
+        if crash_gate is not None:
+            self.gate_user = Served("crash_predictor", crash_gate.predictor, self.all_rows, R, p.dt_s)
+            self.served.append(self.gate_user)
+        for u in self.served:
+            u.policy.reset(R, [g[u.role] for g in self.gens])
+        self.pad = pad = max([u.schedule.span for u in self.served] + [int(reach)])
+
+        self.buf = np.zeros((R, pad + N + 1, 4))
+        self.buf[:, : pad + 1, THETA] = theta0[:, None]
+        self.log = TrialLog.empty(R, N, dt_s=p.dt_s, first_trial=trial.first_trial)
+        self.log.reset[:, 0] = True
+
+        self.theta = theta0.copy()
+        self.omega = np.zeros(R)
+        self.pilot_out = np.zeros(R)
+        self.solo = np.repeat(np.array([a is None for a in assistants]), B)  # rows that never follow
+        self.assist_out = np.where(self.solo, np.nan, 0.0)
+        self.prob = np.full(R, np.nan)
+        self.alarm = np.zeros(R, dtype=bool)
+        self.assist_hist = np.zeros((R, N)) if self.helpers else None
+        self.follower = make_follower(trial.follow, R, trial.acceptance_prob, p.dt_s, N, trial.ref_frame_rate_hz,
+                                      trial.pilot_noise)
+        self.pilot_only = np.full(R, ACTOR_PILOT, dtype=np.int8)
+        self.mixed = bool(self.helpers) and bool(self.solo.any())
+        self.gate = crash_gate.gate if crash_gate is not None else GateParams()
+        self.gated = crash_gate is not None and crash_gate.evaluate == "gated"
+        self.safe_rad, self.danger_rad = np.radians(self.gate.safe_deg), np.radians(self.gate.danger_deg)
+
+    def window(self, s: Schedule, n: int, sel=slice(None)) -> np.ndarray:
+        """Windows at step n of the rows `sel` (a slice or global indices), shape (rows, W, 4)."""
+        idx = self.pad + n - s.offsets
+        if isinstance(sel, slice):
+            return self.buf[sel, idx, :]
+        return self.buf[sel[:, None], idx[None, :], :]
+
+    def _evaluate_held(self, u: Served, need: np.ndarray) -> None:
+        """The output a lazy assistant would have given at its last update, for rows `need` (a mask
+        over u.rows): the window as it was at that update step, which the history still holds."""
+        rows = u.rows[need]
+        self.assist_out[rows] = physics.clip_unit(u.act(self.window(u.schedule, u.updated_at, rows), rows))
+        u.fresh[need] = True
+
+    def step(self, n: int) -> None:
+        trig = self.sense(n)
+        d, actor = self.follow(n, trig)
+        self.advance(n, d, actor, trig)
+
+    def sense(self, n: int) -> np.ndarray:
+        """Policies due at step n, the crash gate, and which rows are triggered."""
+        pilot_out, assist_out = self.pilot_out, self.assist_out
+        for u in self.pilots:
+            if n % u.schedule.every == 0:
+                pilot_out[u.sel] = physics.clip_unit(u.act(self.window(u.schedule, n, u.sel), u.rows))
+        for u in self.helpers:
+            if n % u.schedule.every == 0:
+                u.updated_at = n
+                if u.lazy:  # evaluated below, on the rows whose suggestion can be used
+                    u.fresh[:] = False
+                    assist_out[u.sel] = np.nan
+                else:
+                    assist_out[u.sel] = physics.clip_unit(u.act(self.window(u.schedule, n, u.sel), u.rows))
+        g = self.gate_user
+        if g is not None and n % g.schedule.every == 0:
+            if self.gated:
+                ab = np.abs(self.theta)
+                sel = np.flatnonzero((ab > self.safe_rad) & (ab <= self.danger_rad))
+                prob = np.full(self.n_rows, np.nan)
+                if sel.size:
+                    prob[sel] = g.act(self.window(g.schedule, n, sel), sel)
+            else:
+                prob = np.asarray(g.act(self.window(g.schedule, n), self.all_rows), float)
+            self.prob = prob
+            self.alarm = prob > self.gate.threshold  # NaN (not evaluated) compares False
+        trig = triggered(self.theta, self.alarm if g is not None else None, self.gate)
+        if self.helpers:
+            for u in self.lazy:
+                need = trig[u.rows] & ~u.fresh
+                if need.any():
+                    self._evaluate_held(u, need)
+            self.assist_hist[:, n] = assist_out
+        return trig
+
+    def follow(self, n: int, trig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Executed deflection (clipped) and actor of step n by the follow rule."""
+        if not self.helpers:
+            return self.pilot_out, self.pilot_only
+        f = self.follower
+        d, actor = f.execute(n, trig, self.pilot_out, self.assist_hist, self.accept_u[:, n], self.noise[:, n],
+                             self.tau[:, n])
+        d = physics.clip_unit(d)
+        if self.mixed and (actor is not f.pilot_only or f.pilot_noise):  # solo cells: the pilot's own action
+            d = np.where(self.solo, self.pilot_out, d)
+            actor = np.where(self.solo, ACTOR_PILOT, actor).astype(np.int8)
+        return d, actor
+
+    def advance(self, n: int, d, actor, trig, pilot=None, assistant=None) -> np.ndarray:
+        """Log step n (pilot/assistant: what to log instead of their outputs), step the physics,
+        and reset the rows that crashed (returned as a mask)."""
+        theta, omega = self.theta, self.omega
+        destab = physics.is_destabilizing(theta, omega, d)
+        self.log.record(n, theta, omega, d, actor, self.pilot_out if pilot is None else pilot,
+                        self.assist_out if assistant is None else assistant, destab, self.prob, trig)
+        theta, omega, crashed = physics.step(self.p, theta, omega, d)
+        buf, k = self.buf, self.pad + n + 1
+        buf[:, k, THETA] = theta
+        buf[:, k, OMEGA] = omega
+        buf[:, k, D] = d
+        buf[:, k, DESTAB] = destab
+        self.theta, self.omega = theta, omega
+        if crashed.any():
+            self._crash(n, crashed)
+        return crashed
+
+    def _crash(self, n: int, crashed: np.ndarray) -> None:
+        c = np.flatnonzero(crashed)
+        N = self.n_steps
+        for u in self.lazy:  # the held output must come from the pre-crash window, as when evaluated eagerly
+            need = crashed[u.rows] & ~u.fresh
+            if need.any() and n + 1 < N and (n + 1) % u.schedule.every != 0:
+                self._evaluate_held(u, need)
+        self.log.crash[c, n] = True
+        theta = self.theta
+        theta[c] = self.reset_pool[c, self.n_resets[c] % self.reset_pool.shape[1]]
+        self.n_resets[c] += 1
+        self.omega[c] = 0.0
+        lo, hi = n + 2, self.pad + n + 2  # the next step's whole reach
+        self.buf[c, lo:hi, :] = 0.0
+        self.buf[c, lo:hi, THETA] = theta[c, None]
+        if n + 1 < N:
+            self.log.reset[c, n + 1] = True
+        self.follower.end_episode(c)
+        self.alarm[c] = False
+        for u in self.served:
+            mine = c[u.mask[c]]
+            if mine.size:
+                u.policy.on_crash(mine)
