@@ -32,6 +32,19 @@ headless: false                # true: SDL dummy video/audio drivers (no window)
 catch: false                   # free play: random arrows (catch trial)
 catch_prob: 0.5                # per frame, in a catch trial
 coaching_execute: human_direction   # on disagreement: model's magnitude, person's direction (REF) | model
+# The executed action outside coaching (vip.play.realtime): human — the person's input (actor 4
+# while a cue shows, REF's rule); lagged | onset | ref — a simulated pilot (input.device=policy,
+# vip.hitl_sim) flown as the engine flies its pilots: suggestions executed by that rule (vip.sim.trigger)
+execute: human
+# Its follow settings (under human: how a simulated person follows arrows, by the lagged rule),
+# checked as trial.* is; null: the default of conf/trial/default.yaml
+follow:
+  acceptance_prob: null
+  reaction_delay_s: null
+  reaction_delay_jitter_s: null
+  execution_noise: null
+  ref_frame_rate_hz: null
+  pilot_noise: null
 
 display:
   mode: dots                   # dots | pendulum
@@ -50,12 +63,7 @@ input:
   axis: 0
   dead_zone: 0.1               # |axis| below this is 0 (REF 0.1)
   pilot: null                  # device=policy: a pilot config (e.g. conf/pilot/*.yaml) plays the person
-  follow:                      # device=policy: how the simulated person follows arrows (vip.sim.trigger rule)
-    acceptance_prob: 0.8
-    reaction_delay_s: 0.4
-    reaction_delay_jitter_s: 0.05
-    execution_noise: 0.05
-    cue_deflection: 0.5        # how far the person pushes when following an arrow
+  cue_deflection: 0.5          # device=policy, execute=human: how far the person pushes when following an arrow
 
 mlflow: false                  # true: one MLflow run per finished task in `tracking`'s store
 

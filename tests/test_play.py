@@ -233,3 +233,17 @@ def test_command_line_rejects_a_zero_time_scale_in_one_line(tmp_path):
     assert r.returncode == 2
     assert r.stderr.strip().splitlines() == ["vip.play: error: play.time_scale=0 is invalid: expected a number > 0 "
                                              "(pendulum seconds per clock second; 1 = real time)"]
+
+
+@pytest.mark.parametrize("override, message", [
+    ("execute=lagging", "execute='lagging' is invalid: expected one of human, lagged, onset, ref"),
+    ("follow.acceptance_prob=1.5", "follow.acceptance_prob=1.5 is invalid: expected a probability in [0, 1]"),
+])
+def test_command_line_rejects_a_bad_executed_action_rule_in_one_line(tmp_path, override, message):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "vip.play", override, "headless=true", f"out_dir={tmp_path}"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [f"vip.play: error: {message}"]

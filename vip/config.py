@@ -92,24 +92,43 @@ def physics_from(preset: "str | Mapping | PhysicsParams | None") -> PhysicsParam
     return physics_params(dict(preset))
 
 
-def trial_params(section: Mapping) -> TrialParams:
-    t = _typed(TrialParams, section, "trial")
-    _check(t.n_trials >= 1, "trial.n_trials", t.n_trials, "at least 1")
-    _check(t.duration_s > 0, "trial.duration_s", t.duration_s, "a duration > 0 s")
-    _check(t.seed >= 0, "trial.seed", t.seed, "a seed ≥ 0")
-    _check(t.first_trial >= 0, "trial.first_trial", t.first_trial, "an index ≥ 0")
-    _check(0 <= t.acceptance_prob <= 1, "trial.acceptance_prob", t.acceptance_prob, "a probability in [0, 1]")
-    _check(t.reaction_delay_s >= 0, "trial.reaction_delay_s", t.reaction_delay_s, "a delay ≥ 0 s")
-    _check(0 <= t.reaction_delay_jitter_s <= t.reaction_delay_s, "trial.reaction_delay_jitter_s",
+def trial_params(section: Mapping, prefix: str = "trial") -> TrialParams:
+    t = _typed(TrialParams, section, prefix)
+    _check(t.n_trials >= 1, f"{prefix}.n_trials", t.n_trials, "at least 1")
+    _check(t.duration_s > 0, f"{prefix}.duration_s", t.duration_s, "a duration > 0 s")
+    _check(t.seed >= 0, f"{prefix}.seed", t.seed, "a seed ≥ 0")
+    _check(t.first_trial >= 0, f"{prefix}.first_trial", t.first_trial, "an index ≥ 0")
+    _check(0 <= t.acceptance_prob <= 1, f"{prefix}.acceptance_prob", t.acceptance_prob, "a probability in [0, 1]")
+    _check(t.reaction_delay_s >= 0, f"{prefix}.reaction_delay_s", t.reaction_delay_s, "a delay ≥ 0 s")
+    _check(0 <= t.reaction_delay_jitter_s <= t.reaction_delay_s, f"{prefix}.reaction_delay_jitter_s",
            t.reaction_delay_jitter_s, "a jitter in [0, reaction_delay_s] s")
-    _check(t.execution_noise >= 0, "trial.execution_noise", t.execution_noise, "a half-width ≥ 0")
-    _check(t.follow in FOLLOW, "trial.follow", t.follow, f"one of {', '.join(FOLLOW)}")
-    _check(t.ref_frame_rate_hz > 0, "trial.ref_frame_rate_hz", t.ref_frame_rate_hz, "a frame rate > 0 frames/s")
-    _check(t.assistant_evaluate in ("gated", "always"), "trial.assistant_evaluate", t.assistant_evaluate,
+    _check(t.execution_noise >= 0, f"{prefix}.execution_noise", t.execution_noise, "a half-width ≥ 0")
+    _check(t.follow in FOLLOW, f"{prefix}.follow", t.follow, f"one of {', '.join(FOLLOW)}")
+    _check(t.ref_frame_rate_hz > 0, f"{prefix}.ref_frame_rate_hz", t.ref_frame_rate_hz, "a frame rate > 0 frames/s")
+    _check(t.assistant_evaluate in ("gated", "always"), f"{prefix}.assistant_evaluate", t.assistant_evaluate,
            "'gated' or 'always'")
-    _check(t.pilot_noise is None or isinstance(t.pilot_noise, bool), "trial.pilot_noise", t.pilot_noise,
+    _check(t.pilot_noise is None or isinstance(t.pilot_noise, bool), f"{prefix}.pilot_noise", t.pilot_noise,
            "null (on under follow=ref, off otherwise), true or false")
     return t
+
+
+EXECUTE = ("human", *FOLLOW)  # the real-time loop's executed-action rules
+FOLLOW_SETTINGS = ("acceptance_prob", "reaction_delay_s", "reaction_delay_jitter_s", "execution_noise",
+                   "ref_frame_rate_hz", "pilot_noise")
+
+
+def follow_params(execute: str, section: Mapping | None) -> TrialParams:
+    """The real-time loop's rule (`execute`) and follow settings (`follow.*`; null or absent: the
+    default of conf/trial/default.yaml) as TrialParams, checked exactly as `trial.*` is."""
+    _check(execute in EXECUTE, "execute", execute, f"one of {', '.join(EXECUTE)}")
+    section = dict(section or {})
+    for key in section:
+        if key not in FOLLOW_SETTINGS:
+            raise ConfigError(f"follow.{key} is not a known key: expected one of {', '.join(FOLLOW_SETTINGS)}")
+    given = {k: v for k, v in section.items() if v is not None}
+    if execute != "human":
+        given["follow"] = execute
+    return trial_params(given, prefix="follow")
 
 
 @dataclass(frozen=True)

@@ -61,7 +61,8 @@ def _devices(cfg: Mapping, participant_index: int, display):
     sim = cfg["study"]["simulation"]
     people = sim["people"]
     pilot = build_policy(people[participant_index % len(people)], "study.simulation.people")
-    human = PolicyInput(pilot, dead_zone=float(cfg["input"].get("dead_zone", 0.1)), **sim["follow"])
+    inp = cfg["input"]
+    human = PolicyInput(pilot, **{k: float(inp[k]) for k in ("cue_deflection", "dead_zone") if k in inp})
     clock = FakeClock(overshoot_s=float(sim.get("clock_overshoot_s", 0.0)), seed=participant_index)
     return Devices(human=human, clock=clock, events=ScriptedEvents(None, prompt_delay_s=0.3), display=display)
 
@@ -93,6 +94,7 @@ def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
     from vip.finetune import finetune
     from vip.play import store
     from vip.play.protocol import SessionRunner, assistant_key
+    from vip.play.realtime import TrialSpec, rule_from
     from vip.play.survey import run_survey, scripted
     from vip.study_report import human_ai_report
 
@@ -104,6 +106,7 @@ def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
     cfg = compose("play", [f"+study={study_name}", "clock=fake", "prompts=true", "pause_on_crash=false",
                            "headless=true"] + rest)
     study, sim = cfg["study"], cfg["study"]["simulation"]
+    TrialSpec(**rule_from(cfg))  # a bad `execute` or `follow` setting fails before anything runs
     cfg["fps"] = float(sim.get("fps", cfg["fps"]))
     out_dir = Path(study["out_dir"])
     if sim.get("fresh", True) and out_dir.exists():

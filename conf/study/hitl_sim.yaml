@@ -48,12 +48,7 @@ simulation:
     - {_target_: vip.data.synthetic.human_pilot, group: medium, person: 0, name: human_medium}
     - {_target_: vip.data.synthetic.human_pilot, group: bad, person: 0, name: human_bad}
     - {_target_: vip.data.synthetic.human_pilot, group: medium, person: 1, name: human_medium}
-  follow:                      # how the synthetic person follows arrows (vip.play.input.PolicyInput)
-    acceptance_prob: 0.8
-    reaction_delay_s: 0.4
-    reaction_delay_jitter_s: 0.05
-    execution_noise: 0.05
-    cue_deflection: 0.5
+  # how they follow arrows: conf/play.yaml's `execute`, `follow` and input.cue_deflection (vip.play.input.PolicyInput)
   fps: 20                      # rendered frames per simulated second (headless)
   render: true                 # draw every frame with the SDL dummy driver (false: no display at all)
   clock_overshoot_s: 0.01      # each simulated frame sleep overshoots by U(0, this): slow frames

@@ -11,7 +11,7 @@ from typing import Callable, Mapping
 
 from vip.config import build_policy, physics_params
 from vip.play.protocol import Devices, SessionRunner, build_crash_gate, use_store
-from vip.play.realtime import RealtimeTrial, TrialSpec, check_time_scale
+from vip.play.realtime import RealtimeTrial, TrialSpec, check_time_scale, rule_from
 
 
 def merged_display(cfg: Mapping) -> dict:
@@ -40,7 +40,7 @@ def make_devices(cfg: Mapping, human=None, clock=None, events=None, display=None
             pilot = build_policy(inp.get("pilot"), "input.pilot")
             if pilot is None:
                 raise ValueError("input.device=policy needs input.pilot (a pilot config)")
-            human = PolicyInput(pilot, dead_zone=float(inp.get("dead_zone", 0.1)), **(inp.get("follow") or {}))
+            human = PolicyInput(pilot, **{k: float(inp[k]) for k in ("cue_deflection", "dead_zone") if k in inp})
         elif device in ("joystick", "keyboard"):
             human = DeviceInput(axis=int(inp.get("axis", 0)), dead_zone=float(inp.get("dead_zone", 0.1)),
                                 use_joystick=device == "joystick")
@@ -72,7 +72,7 @@ def free_play(cfg: Mapping, dev: Devices, say: Callable[[str], None] = print) ->
                          prompts=bool(cfg.get("prompts", True)),
                          coaching_execute=str(cfg.get("coaching_execute", "human_direction")),
                          max_steps_per_frame=int(cfg.get("max_steps_per_frame", 40)),
-                         time_scale=check_time_scale(cfg["time_scale"]))
+                         time_scale=check_time_scale(cfg["time_scale"]), **rule_from(cfg))
         trial = RealtimeTrial(physics_params(cfg["physics"]), spec, dev.human, dev.clock, dev.events,
                               display=dev.display, assistant=assistant, crash_predictor=predictor, gate=gate)
         result = trial.run(start_prompt=[f"{cfg['mode']} trial {i + 1}", "Press space to start."])
@@ -85,6 +85,7 @@ def play(cfg: Mapping, devices: Devices | None = None, ask: Callable[[str], str]
          say: Callable[[str], None] = print):
     """Free play, or one session of `cfg.study` (+ the survey after session 2)."""
     check_time_scale(cfg["time_scale"])  # before a window opens
+    TrialSpec(**rule_from(cfg))  # so does a bad `execute` or `follow` setting
     dev = devices or make_devices(cfg)
     if not cfg.get("study"):
         return free_play(cfg, dev, say)

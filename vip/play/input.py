@@ -8,17 +8,19 @@ pendulum to the right, d ∈ [−1, 1]); `cue` is the arrow on screen at that st
   none 0); a held key wins over the stick. With the dummy video driver no joystick exists, and
   synthetic JOYAXISMOTION / KEYDOWN / KEYUP events drive it exactly as a device would.
 * `PolicyInput`: a synthetic person or digital twin at the joystick for simulated sessions. It
-  senses the state through the engine's windows at its own rate (`vip.play.history`), and reacts
-  to a cue by the engine's suggestion rule (`vip.sim.trigger.SuggestionFollower`: after a
-  reaction delay τ it pushes in the cue's direction with probability `acceptance_prob` per step,
-  with magnitude `cue_deflection` plus uniform noise). A cue carries a direction only, so the
-  magnitude is the person's. The same dead zone as the physical stick applies.
+  senses the state through the engine's windows at its own rate (the kernel's history,
+  `vip.sim.coperf`), and reacts to a cue by the engine's lagged suggestion rule
+  (`vip.sim.trigger.SuggestionFollower`: after a reaction delay τ it pushes in the cue's direction
+  with probability `acceptance_prob` per step, with magnitude `cue_deflection` plus uniform noise;
+  delay, acceptance and noise are the trial's follow settings). A cue carries a direction only, so
+  the magnitude is the person's. The same dead zone as the physical stick applies. Under
+  `execute: lagged | onset | ref` the real-time loop flies its `policy` itself, by the engine's rule.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from vip.play.history import Schedule
+from vip.sim.coperf import Schedule
 from vip.sim.trigger import SuggestionFollower
 
 
@@ -43,7 +45,7 @@ class DeviceInput:
     def span(self, dt_s: float) -> int:
         return 1
 
-    def start(self, n_steps: int, rngs: dict, history, dt_s: float) -> None:
+    def start(self, kernel) -> None:
         pass
 
     def on_crash(self) -> None:
@@ -76,29 +78,27 @@ class DeviceInput:
 class PolicyInput:
     """A Policy (synthetic human, PD or twin pilot) playing the person."""
 
-    def __init__(self, policy, acceptance_prob: float = 0.8, reaction_delay_s: float = 0.4,
-                 reaction_delay_jitter_s: float = 0.05, execution_noise: float = 0.05,
-                 cue_deflection: float = 0.5, dead_zone: float = 0.1):
+    def __init__(self, policy, cue_deflection: float = 0.5, dead_zone: float = 0.1):
         self.policy = policy
-        self.acceptance_prob = float(acceptance_prob)
-        self.delay_s, self.jitter_s = float(reaction_delay_s), float(reaction_delay_jitter_s)
-        self.noise = float(execution_noise)
         self.cue_deflection = float(cue_deflection)
         self.dead_zone = float(dead_zone)
         self.rows = np.arange(1)
 
-    def start(self, n_steps: int, rngs: dict, history, dt_s: float) -> None:
-        """Per trial: the person's own stream is the trial's pilot stream (common random numbers)."""
-        rng = rngs["pilot"]
+    def start(self, kernel) -> None:
+        """Per trial (`kernel`: its one-row `vip.sim.coperf.CoPerformance`): the person's own
+        stream is the trial's pilot stream (common random numbers)."""
+        t, n_steps, dt_s = kernel.trial, kernel.n_steps, kernel.p.dt_s
+        rng = kernel.gens[0]["pilot"]
         self.policy.reset(1, [rng])
         self.sched = Schedule(self.policy, dt_s)
-        self.history = history
+        self.history = kernel
         follow_rng = np.random.default_rng(rng.integers(2 ** 63))
         self.accept_u = follow_rng.uniform(size=n_steps)
-        self.exec_noise = follow_rng.uniform(-self.noise, self.noise, size=n_steps)
-        self.tau = self.delay_s + follow_rng.uniform(-self.jitter_s, self.jitter_s, size=n_steps)
+        self.exec_noise = follow_rng.uniform(-t.execution_noise, t.execution_noise, size=n_steps)
+        self.tau = t.reaction_delay_s + follow_rng.uniform(-t.reaction_delay_jitter_s, t.reaction_delay_jitter_s,
+                                                           size=n_steps)
         self.cues = np.zeros((1, n_steps))
-        self.follower = SuggestionFollower(1, self.acceptance_prob, dt_s)
+        self.follower = SuggestionFollower(1, t.acceptance_prob, dt_s)
         self.own = np.zeros(1)
 
     def span(self, dt_s: float) -> int:

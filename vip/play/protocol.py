@@ -33,7 +33,7 @@ import numpy as np
 
 from vip.config import ConfigError, build_policy, crash_predictor_spec, physics_params
 from vip.play import store
-from vip.play.realtime import RealtimeTrial, SessionInterrupted, TrialSpec, check_time_scale
+from vip.play.realtime import RealtimeTrial, SessionInterrupted, TrialSpec, check_time_scale, rule_from
 from vip.sim.trigger import GateParams
 
 SESSIONS = (1, 2)
@@ -203,7 +203,7 @@ class SessionRunner:
                                  prompts=bool(play.get("prompts", True)),
                                  coaching_execute=str(study.get("coaching_execute", "human_direction")),
                                  max_steps_per_frame=int(play.get("max_steps_per_frame", 40)),
-                                 time_scale=self.time_scale)
+                                 time_scale=self.time_scale, **rule_from(play))
                 trial = RealtimeTrial(self.physics, spec, self.dev.human, self.dev.clock, self.dev.events,
                                       display=self.dev.display, assistant=assistant,
                                       crash_predictor=crash_predictor if task.mode == "assisted" else None,

@@ -12,23 +12,30 @@ sessions. A frame that takes too long is caught up in one go up to `max_steps_pe
 that the lock slips and the slip (clock seconds) is recorded in the trial's metadata, with
 `time_scale`. Pauses (crash prompts) are excluded from trial time.
 
-Within a frame, per step n (the engine's order, `vip.sim.engine`):
-1. the crash predictor (if any) at its own rate, gated as in the engine (only where it can change
-   the decision, 12° < |θ| ≤ 15°), and the assistant at its own rate; outputs held between updates;
-2. triggered = the engine's rule (`vip.sim.trigger.triggered`);
-3. the cue: in `assisted` trials the arrow sign(assistant output) while triggered; in a catch
+Within a frame, per step n, the co-performance kernel's order (`vip.sim.coperf`, the engine's):
+1. `sense`: the assistant at its own rate (evaluated at every update: its cue and, in coaching,
+   its flying need it everywhere) and the crash predictor (if any) at its own, gated as in the
+   engine (only where it can change the decision, 12° < |θ| ≤ 15°); outputs held between updates;
+   triggered = the engine's rule (`vip.sim.trigger.triggered`);
+2. the cue: in `assisted` trials the arrow sign(assistant output) while triggered; in a catch
    trial, each frame with probability `catch_prob` a random arrow instead, regardless of the
    trigger (REF `--catch_trial`);
-4. the person's deflection for step n (`vip.play.input`), held over the frame for a device;
-5. executed d: `solo`/`assisted` — the person's input, unchanged (actor 4 while a cue is shown,
-   else 1: REF's human-pilot rule); `coaching` — the assistant flies (actor 1) and the person
-   pushes toward the direction they think right: where the person's input is non-zero and its
-   sign differs from the model's, the step is a *disagreement* (logged as `triggered`), d is the
-   model's magnitude in the person's direction (REF HITL mode; `coaching_execute: model` keeps
-   the model's action), and at each model update in disagreement the model's input window and
-   both actions are stored for fine-tuning;
-6. one physics step; on a crash the state is reset (engine streams) and, if asked, the person is
-   prompted to press space.
+3. the executed d, by the trial's executed-action rule `execute`:
+   `human` — the person's deflection for step n (`vip.play.input`, held over the frame for a
+   device) executes unchanged (actor 4 while a cue is shown, else 1: REF's human-pilot rule);
+   `lagged` | `onset` | `ref` — a simulated pilot (`PolicyInput`) flies as the engine's pilots do:
+   the kernel evaluates its policy, and the engine's follow rule with the trial's `follow`
+   settings executes the assistant's suggestions (not the arrows: a catch trial's random arrows
+   change nothing), so a trial is, step for step, the engine's trial of the same seed and index
+   (`tests/test_kernel_equivalence.py`). A `solo` trial has no assistant: the pilot's own action.
+   `coaching` — the assistant flies (actor 1) and the person (or simulated pilot) pushes toward
+   the direction they think right: where that input is non-zero and its sign differs from the
+   model's, the step is a *disagreement* (logged as `triggered`), d is the model's magnitude in
+   the person's direction (REF HITL mode; `coaching_execute: model` keeps the model's action), and
+   at each model update in disagreement the model's input window and both actions are stored for
+   fine-tuning;
+4. `advance`: log, one physics step, history; on a crash the state is reset (engine streams, the
+   engine's reset rule) and, if asked, the person is prompted to press space.
 
 Logged: the engine's per-step schema (`vip.sim.log.TrialLog`; pilot_action = the person's input,
 or the model's action in coaching; assistant_action = the assistant's output, or the person's
@@ -37,17 +44,17 @@ input in coaching), plus per-step cues (arrow shown, catch flag).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
+from typing import Mapping
 
 import numpy as np
 import pandas as pd
 
+from vip.config import FOLLOW_SETTINGS, follow_params
 from vip.play.events import is_quit, is_space
-from vip.play.history import History, Schedule
 from vip.sim import physics
-from vip.sim.engine import trial_generators
-from vip.sim.log import TrialLog
-from vip.sim.trigger import ACTOR_PILOT, GateParams, triggered
+from vip.sim.coperf import CoPerformance, CrashGate, TrialParams
+from vip.sim.trigger import ACTOR_PILOT, GateParams
 
 ACTOR_HUMAN_CUED = 4  # REF: the human pilot acting while an arrow is shown
 MODES = ("solo", "assisted", "coaching")
@@ -66,6 +73,11 @@ def check_time_scale(value) -> float:
     return float(value)
 
 
+def rule_from(cfg: Mapping) -> dict:
+    """`execute` and `follow` of a play config as TrialSpec fields (absent: TrialSpec's defaults)."""
+    return {k: cfg[k] for k in ("execute", "follow") if cfg.get(k) is not None}
+
+
 @dataclass(frozen=True)
 class TrialSpec:
     """One interactive trial (config `play.*` and the study's task entries)."""
@@ -82,6 +94,8 @@ class TrialSpec:
     coaching_execute: str = "human_direction"  # | model
     max_steps_per_frame: int = 40
     time_scale: float = 1.0  # pendulum seconds per clock second
+    execute: str = "human"  # human | lagged | onset | ref (a simulated pilot by the engine's rule)
+    follow: Mapping = field(default_factory=dict)  # follow settings; absent: conf/trial/default.yaml's
 
     def __post_init__(self):
         check_time_scale(self.time_scale)
@@ -90,6 +104,13 @@ class TrialSpec:
         if self.coaching_execute not in ("human_direction", "model"):
             raise ValueError(f"coaching_execute={self.coaching_execute!r} is invalid: "
                              "expected 'human_direction' or 'model'")
+        self.params()  # a bad rule or follow setting fails here, in one line
+
+    def params(self) -> TrialParams:
+        """This trial as the engine's trial `trial_index` of `seed`: one row, the follow rule and
+        settings, the assistant evaluated at every update (see the module docstring)."""
+        return replace(follow_params(self.execute, self.follow), n_trials=1, duration_s=float(self.duration_s),
+                       seed=int(self.seed), first_trial=int(self.trial_index), assistant_evaluate="always")
 
 
 @dataclass
@@ -114,6 +135,12 @@ class RealtimeTrial:
         self.p, self.spec, self.human, self.clock = physics_params, spec, human, clock
         self.events, self.display = events, display
         self.assistant, self.crash_predictor, self.gate = assistant, crash_predictor, gate
+        self.pilot = None  # the simulated pilot the kernel flies (execute ≠ human)
+        if spec.execute != "human":
+            self.pilot = getattr(human, "policy", None)
+            if self.pilot is None:
+                raise ValueError(f"execute={spec.execute!r} needs a simulated pilot (input.device=policy), "
+                                 f"not {type(human).__name__}")
 
     # -- prompts ------------------------------------------------------------------------------
     def _pump(self, waiting_s: float | None = None) -> list:
@@ -141,26 +168,16 @@ class RealtimeTrial:
     def run(self, start_prompt: str | None = None) -> TrialResult:
         p, spec = self.p, self.spec
         dt = p.dt_s
-        N = int(round(spec.duration_s / dt))
-        gens = trial_generators(spec.seed, spec.trial_index)
-        e = gens["engine"]
-        theta0 = float(physics.draw_reset_theta(p, e))
-        n_pool = N // 10 + 10
-        reset_pool = physics.draw_reset_theta(p, e, size=n_pool)
+        simulated = self.pilot is not None
+        gate = CrashGate(self.crash_predictor, self.gate) if self.crash_predictor is not None else None
+        k = CoPerformance(p, spec.params(), [self.pilot], [None if spec.mode == "solo" else self.assistant], gate,
+                          reach=1 if simulated else self.human.span(dt))
+        N = k.n_steps
+        if not simulated:
+            self.human.start(k)
         cue_rng = np.random.default_rng(np.random.SeedSequence(entropy=int(spec.seed),
                                                                spawn_key=(int(spec.trial_index), 7)))
-        rows = np.arange(1)
-        scheds = {}
-        for role, pol in (("assistant", self.assistant), ("crash_predictor", self.crash_predictor)):
-            if pol is not None:
-                pol.reset(1, [gens[role]])
-                scheds[role] = Schedule(pol, dt)
-        pad = max([s.span for s in scheds.values()] + [self.human.span(dt)])
-        hist = History(N, pad, theta0)
-        self.human.start(N, gens, hist, dt)
-
-        log = TrialLog.empty(1, N, dt_s=dt, first_trial=spec.trial_index)
-        log.reset[0, 0] = True
+        sched_a = k.helpers[0].schedule if k.helpers else None
         arrow_log = np.zeros(N, dtype=np.int8)
         catch_log = np.zeros(N, dtype=bool)
         dis_windows, dis_model, dis_human, dis_step = [], [], [], []
@@ -168,17 +185,8 @@ class RealtimeTrial:
         if start_prompt:
             self.wait_for_space(start_prompt)
         if self.display is not None:
-            self.display.start_trial(theta0, np.random.default_rng(cue_rng.integers(2 ** 63)))
+            self.display.start_trial(float(k.theta[0]), np.random.default_rng(cue_rng.integers(2 ** 63)))
 
-        # One trial at a time: numpy scalars through the engine's own functions (arrays of one
-        # element cost several times more per 5-ms step).
-        theta, omega = np.float64(theta0), np.float64(0.0)
-        assist_out, prob, alarm = 0.0, float("nan"), np.False_
-        safe, danger = math.radians(self.gate.safe_deg), math.radians(self.gate.danger_deg)
-        has_cp = self.crash_predictor is not None
-        sched_a = scheds.get("assistant")
-        sched_c = scheds.get("crash_predictor")
-        gate = self.gate
         scale = float(spec.time_scale)
         n = 0
         frames = 0
@@ -202,57 +210,34 @@ class RealtimeTrial:
             max_steps_frame = max(max_steps_frame, target - n)
             crashed_this_frame = False
             while n < target:
-                if has_cp and sched_c.due(n):
-                    if safe < abs(theta) <= danger:
-                        prob = float(np.asarray(self.crash_predictor.act(hist.window(sched_c, n), rows))[0])
-                    else:
-                        prob = float("nan")
-                    alarm = np.bool_(prob > gate.threshold)
-                new_model = sched_a is not None and sched_a.due(n)
-                if new_model:
-                    a = float(np.asarray(self.assistant.act(hist.window(sched_a, n), rows), float)[0])
-                    assist_out = min(max(a, -1.0), 1.0)
-                trig = bool(triggered(theta, alarm if has_cp else None, gate))
+                trig = k.sense(n)
+                a = float(k.assist_out[0])  # NaN without an assistant
                 cue = 0
                 if spec.mode == "assisted":
-                    cue = catch_dir if catch_now else (_sign(assist_out) if trig else 0)
-                h = float(self.human.deflection(n, cue))
+                    cue = catch_dir if catch_now else (_sign(a) if trig[0] else 0)
+                h = float(k.pilot_out[0]) if simulated else float(self.human.deflection(n, cue))
                 if spec.mode == "coaching":
-                    dis = h != 0.0 and _sign(h) != _sign(assist_out)
-                    d = -assist_out if dis and spec.coaching_execute == "human_direction" else assist_out
-                    pilot_a, assist_a, actor, trig_flag = assist_out, h, ACTOR_PILOT, dis
-                    if dis and new_model:
-                        dis_windows.append(hist.window(sched_a, n)[0].copy())
-                        dis_model.append(assist_out)
+                    dis = h != 0.0 and _sign(h) != _sign(a)
+                    d = -a if dis and spec.coaching_execute == "human_direction" else a
+                    if dis and sched_a.due(n):
+                        dis_windows.append(k.window(sched_a, n)[0].copy())
+                        dis_model.append(a)
                         dis_human.append(h)
                         dis_step.append(n)
+                    crashed = k.advance(n, d, ACTOR_PILOT, dis, pilot=a, assistant=h)
+                elif simulated:
+                    d, actor = k.follow(n, trig)
+                    crashed = k.advance(n, d, actor, trig)
                 else:
-                    d = min(max(h, -1.0), 1.0)
-                    pilot_a = h
-                    assist_a = assist_out if sched_a is not None else float("nan")
-                    actor = ACTOR_HUMAN_CUED if cue != 0 else ACTOR_PILOT
-                    trig_flag = trig
+                    k.pilot_out[0] = h
+                    crashed = k.advance(n, min(max(h, -1.0), 1.0), ACTOR_HUMAN_CUED if cue != 0 else ACTOR_PILOT, trig)
                 arrow_log[n], catch_log[n] = cue, catch_now and spec.mode == "assisted"
-                d = np.float64(d)
-                destab = bool(physics.is_destabilizing(theta, omega, d))
-                log.record(n, theta, omega, d, actor, pilot_a, assist_a, destab, prob, trig_flag)
-                theta, omega, crashed = physics.step(p, theta, omega, d)
-                hist.append(n, float(theta), float(omega), float(d), destab)
-                if crashed:
-                    log.crash[0, n] = True
-                    theta = np.float64(reset_pool[n_crashes % n_pool])
-                    omega = np.float64(0.0)
+                if crashed[0]:
                     n_crashes += 1
-                    hist.reset(n, float(theta))
-                    if n + 1 < N:
-                        log.reset[0, n + 1] = True
-                    alarm, prob = np.False_, float("nan")
-                    self.human.on_crash()
-                    for pol in (self.assistant, self.crash_predictor):
-                        if pol is not None:
-                            pol.on_crash(rows)
+                    if not simulated:
+                        self.human.on_crash()
                     if self.display is not None:
-                        self.display.on_reset(float(theta))
+                        self.display.on_reset(float(k.theta[0]))
                     crashed_this_frame = True
                 n += 1
                 if crashed_this_frame and spec.pause_on_crash and spec.prompts:
@@ -261,8 +246,9 @@ class RealtimeTrial:
             if n < N:
                 max_lag = max(max_lag, lag)
             if self.display is not None:
-                self.display.frame(float(theta), int(arrow_log[n - 1]) if n else 0, (N - n) * dt,
-                                   {"theta_deg": f"{math.degrees(theta):.1f}", "d": f"{log.d[0, n - 1]:.2f}"}
+                theta = float(k.theta[0])
+                self.display.frame(theta, int(arrow_log[n - 1]) if n else 0, (N - n) * dt,
+                                   {"theta_deg": f"{math.degrees(theta):.1f}", "d": f"{k.log.d[0, n - 1]:.2f}"}
                                    if n else None)
             frames += 1
             if crashed_this_frame and spec.pause_on_crash and spec.prompts and n < N:
@@ -271,7 +257,7 @@ class RealtimeTrial:
             self.clock.sleep(next_t - self.clock.now())
         wall = self.clock.now() - t_start - paused
         cues = pd.DataFrame({"step": np.arange(N), "arrow": arrow_log, "catch": catch_log})
-        W = scheds["assistant"].offsets.size if "assistant" in scheds else 1
+        W = sched_a.offsets.size if sched_a is not None else 1
         disagreements = {
             "window": np.asarray(dis_windows, float).reshape(-1, W, 4),
             "model_action": np.asarray(dis_model, float),
@@ -279,11 +265,11 @@ class RealtimeTrial:
             "step": np.asarray(dis_step, np.int64),
         }
         meta = {
-            **asdict(spec), "n_steps": N, "dt_s": dt, "frames": frames, "physics_s": N * dt,
+            **asdict(spec), "follow": {f: getattr(k.trial, f) for f in FOLLOW_SETTINGS}, "n_steps": N, "dt_s": dt, "frames": frames, "physics_s": N * dt,
             "wall_s": wall, "paused_s": paused, "slip_s": slip, "max_steps_per_frame_used": max_steps_frame,
             "max_lag_steps": max_lag, "crashes": n_crashes, "disagreements": int(len(dis_model)),
             "assistant": getattr(self.assistant, "name", None),
             "crash_predictor": getattr(self.crash_predictor, "name", None),
             "clock": type(self.clock).__name__,
         }
-        return TrialResult(log, cues, disagreements, meta)
+        return TrialResult(k.log, cues, disagreements, meta)
