@@ -89,8 +89,8 @@ def make_follower(follow: str, n_trials: int, acceptance_prob: float, dt_s: floa
 class SuggestionFollower:
     """Per-trial episode state of the lagged and onset rules.
 
-    `assistant_history[b, n]` must hold the assistant's raw output at step n (the engine writes it
-    before calling `execute`)."""
+    `assistant_history[b, n]` must hold the assistant's raw output at step n (the kernel,
+    `vip.sim.coperf`, writes it before calling `execute`)."""
 
     FOLLOW = ("lagged", "onset")
 
