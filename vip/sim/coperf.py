@@ -16,8 +16,8 @@ Per 5-ms step n, in this order:
    executes the pilot's own action;
 3. `advance`: the destabilizing flag, `TrialLog.record`, `physics.step`, the new state and d
    appended to the history; on a crash: `log.crash`, the trial's next reset angle from its pool,
-   the rule's episode ends (`end_episode`), the alarm clears, every policy's `on_crash`, and the
-   history's reach refilled with the reset state (d = 0), so no window sees the crash.
+   the history's reach refilled with the reset state (d = 0, so no window sees the crash), the
+   rule's episode ends (`end_episode`), the alarm clears, and every policy's `on_crash`.
 `step` is 1–3. A caller with a person in the loop runs `sense`, decides d itself (or by
 `follow`), and ends with `advance`; a pilot given as None is such a caller's: it sets `pilot_out`.
 
