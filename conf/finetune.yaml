@@ -5,6 +5,7 @@ defaults:
   - tracking: local
   - study: human_ai
   - _self_
+  - override hydra/help: finetune   # python -m vip.finetune --help (conf/hydra/help/finetune.yaml)
 
 assistant_key: ???             # `assistant=` on the command line: a key of study.assistants
 data_dir: ${study.out_dir}     # `data=` on the command line: the study's output folder

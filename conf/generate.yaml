@@ -4,6 +4,7 @@
 defaults:
   - physics@mars_physics: mars_device  # physics of the MARS-format file: the MARS with its control box's
   - _self_                             #   acceleration/velocity limits; physics@mars_physics=mars: without them
+  - override hydra/help: generate                # python -m vip.data.generate --help
 
 size: full            # quick | full
 seed: 0               # population seed: per-person parameters and every trial's noise

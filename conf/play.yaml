@@ -8,6 +8,7 @@ defaults:
   - crash_predictor: none        # gates the assistant's cues (assisted tasks): see conf/crash_predictor
   - tracking: local
   - _self_
+  - override hydra/help: play           # python -m vip.play --help (conf/hydra/help/play.yaml)
 
 # Free play (without +study): `n_trials` trials of `mode`, written to <out_dir>/<participant>/play/<mode>/.
 mode: solo                     # solo | assisted | coaching

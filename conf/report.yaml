@@ -5,6 +5,7 @@ defaults:
   - tracking: local
   - study: null                # null: the digital-twins grid | a conf/study option: that study, from study.out_dir
   - _self_
+  - override hydra/help: report       # python -m vip.report --help (conf/hydra/help/report.yaml)
 
 tracking:
   experiment: digital_twins    # the grid's MLflow experiment (experiments/digital_twins.yaml)

@@ -1,5 +1,6 @@
 """Every command prints its help, and an unreachable tracking server is one line, not a hang."""
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -7,6 +8,9 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+import yaml
+
+from vip.cli import help_template
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "SDL_VIDEODRIVER": "dummy", "SDL_AUDIODRIVER": "dummy"}
@@ -35,10 +39,39 @@ def test_every_entry_point_prints_its_help(tmp_path):
     for mod, r in results.items():
         assert r.returncode == 0 and r.stdout.strip(), f"{mod}: {r.stderr[-1500:]}"
         assert "Traceback" not in r.stderr, f"{mod}: {r.stderr[-1500:]}"
-    assert "model: crash/gru, dl/gru" in results["vip.train"].stdout  # the required group's options
-    assert "assistant=A data=outputs/human_ai" in results["vip.finetune"].stdout
-    assert "study: hitl_sim, human_ai (default: hitl_sim)" in results["vip.hitl_sim"].stdout
+    for mod, example in EXAMPLES.items():  # the project's own help, not Hydra's default page
+        assert f"\n  {example}" in results[mod].stdout, f"{mod}: {results[mod].stdout[-1500:]}"
+        assert "powered by Hydra" not in results[mod].stdout.lower(), mod
+    assert "model       required: dl/mlp" in results["vip.train"].stdout  # printed while `model` is unset
+    assert "study      hitl_sim (default" in results["vip.hitl_sim"].stdout
     assert not (tmp_path / "outputs").exists()
+
+
+EXAMPLES = {
+    "vip.run": "python -m vip.run pilot=pd assistant=pd",
+    "vip.report": "python -m vip.report study=human_ai study.out_dir=outputs/human_ai",
+    "vip.play": "python -m vip.play display.mode=pendulum input.device=keyboard",
+    "vip.data.generate": "python -m vip.data.generate size=quick out_dir=/tmp/data",
+    "vip.train": "python -m vip.train model=rl/sac profile=quick",
+    "vip.finetune": "python -m vip.finetune assistant=A data=outputs/human_ai",
+    "vip.hitl_sim": "python -m vip.hitl_sim study.simulation.participants=2 study.trial_duration_s=5",
+    "vip.select_pilots": "python -m vip.select_pilots --profile quick",
+}
+
+
+@pytest.mark.parametrize("config_name", ["config", "train", "report", "play", "generate", "finetune"])
+def test_the_help_of_a_primary_config_names_each_of_its_config_groups(config_name):
+    """The help templates list groups by hand (Hydra's $APP_CONFIG_GROUPS lists every group of
+    conf/, most of which a command never reads): one left out is caught here."""
+    text = help_template(str(ROOT / "conf"), config_name)
+    assert text is not None and "$" not in text
+    defaults = yaml.safe_load((ROOT / "conf" / f"{config_name}.yaml").read_text())["defaults"]
+    groups = [k.removeprefix("optional ") for d in defaults if isinstance(d, dict) for k in d
+              if not k.startswith("override ")]
+    groups += [k.removeprefix("override ") for d in defaults if isinstance(d, dict) for k in d
+               if k.startswith("override hydra/launcher")]
+    for group in groups:
+        assert re.search(rf"^ +{re.escape(group)} ", text, re.M), f"{config_name}: {group} is not in its --help"
 
 
 def closed_port() -> int:

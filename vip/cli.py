@@ -61,13 +61,37 @@ def _options(conf_dir: str, group: str) -> list[str]:
     return sorted(str(p.relative_to(root).with_suffix("")) for p in root.rglob("*.yaml"))
 
 
-def app_help(doc: str, conf_dir: str, config_name: str, footer: str = HYDRA_FOOTER,
-             extra: dict[str, str | None] | None = None) -> str:
-    """`--help` of a config-driven command: its docstring, then every config group of its primary
-    config's defaults list (and `extra` {group: default}) with the options and the default. Read
-    from the files, not composed, so it works while a required group (`model: ???`) is unset."""
+def help_template(conf_dir: str, config_name: str, name: str | None = None) -> str | None:
+    """The text of conf/hydra/help/<name>.yaml (default: the option the primary config selects
+    with `override hydra/help: <name>`), rendered as Hydra renders it; None without one. Lets a
+    command print the same help when Hydra cannot compose its config, or never runs Hydra."""
+    import string
+
     import yaml
 
+    if name is None:
+        primary = yaml.safe_load((Path(conf_dir) / f"{config_name}.yaml").read_text()) or {}
+        name = next((str(v) for e in primary.get("defaults", []) if isinstance(e, dict)
+                     for k, v in e.items() if k.replace(" ", "") == "overridehydra/help"), None)
+    path = Path(conf_dir) / "hydra" / "help" / f"{name}.yaml"
+    if name is None or not path.exists():
+        return None
+    text = OmegaConf.create({"hydra": {"help": OmegaConf.load(path)}}).hydra.help.template
+    return string.Template(text).safe_substitute(APP_CONFIG_GROUPS="", HYDRA_CONFIG_GROUPS="", CONFIG="",
+                                                 FLAGS_HELP="")
+
+
+def app_help(doc: str, conf_dir: str, config_name: str, footer: str = HYDRA_FOOTER,
+             extra: dict[str, str | None] | None = None, help_name: str | None = None) -> str:
+    """`--help` of a config-driven command: its hydra/help template (`help_template`) or, without
+    one, its docstring and every config group of its primary config's defaults list (and
+    `extra` {group: default}) with the options and the default. Read from the files, not
+    composed, so it works while a required group (`model: ???`) is unset."""
+    import yaml
+
+    text = help_template(conf_dir, config_name, help_name)
+    if text is not None:
+        return text
     primary = yaml.safe_load((Path(conf_dir) / f"{config_name}.yaml").read_text()) or {}
     groups: dict[str, object] = {}
     for entry in primary.get("defaults", []):

@@ -426,7 +426,7 @@ def main(argv: list[str] | None = None) -> dict | None:
     from vip.tracking import StoreUnreachable
 
     if any(a in HELP_FLAGS for a in argv):
-        print(app_help(__doc__, CONF_DIR, "finetune", footer="Any key of conf/finetune.yaml: key=value."))
+        print(app_help(__doc__, CONF_DIR, "finetune"))
         return None
 
     try:

@@ -167,8 +167,7 @@ def main(argv: list[str] | None = None) -> None:
 
     argv = sys.argv[1:] if argv is None else argv
     if any(a in HELP_FLAGS for a in argv):
-        print(app_help(__doc__, CONF_DIR, "play", extra={"study": "hitl_sim"},
-                       footer="Any key of conf/play.yaml: key=value; of conf/finetune.yaml: finetune.key=value."))
+        print(app_help(__doc__, CONF_DIR, "play", help_name="hitl_sim"))
         return
     try:
         simulate_study(argv)

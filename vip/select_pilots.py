@@ -443,7 +443,11 @@ def write_report(path: Path, ctx: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="vip.select_pilots", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m vip.select_pilots", description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="Steps, and what each writes: the module's docstring (vip/select_pilots.py).\n\n"
+                                        "Examples:\n  python -m vip.select_pilots --profile quick\n"
+                                        "  python -m vip.select_pilots --stages select --jobs 2")
     ap.add_argument("--stages", default="select,twins,assistant,fidelity",
                     help="comma list of select, twins, assistant, fidelity (default: all)")
     ap.add_argument("--profile", default="quick", choices=("quick", "paper"), help="budgets for the retrained models")
