@@ -12,7 +12,7 @@ import pygame  # noqa: E402
 import pytest  # noqa: E402
 
 from vip.play.clock import FakeClock, RealClock  # noqa: E402
-from vip.play.display import ARROW_RGB, Display, DisplayParams, RandomDots  # noqa: E402
+from vip.play.display import ARROW_RGB, HINT_RGB, KEYS, Display, DisplayParams, RandomDots  # noqa: E402
 from vip.play.events import ScriptedEvents, axis_event, key_event  # noqa: E402
 from vip.play.input import DeviceInput, PolicyInput  # noqa: E402
 from vip.play.realtime import ACTOR_HUMAN_CUED, RealtimeTrial, TrialSpec  # noqa: E402
@@ -57,6 +57,33 @@ def test_no_arrow_without_a_cue_and_pendulum_mode():
     img = d.pixels()
     assert _count(img, ARROW_RGB).sum() == 0
     assert _count(img, (0, 0, 0)).sum() > 1500               # base, rod, tip
+
+
+def test_a_prompt_names_the_keys_at_the_bottom_of_the_window():
+    d = Display(DisplayParams(mode="dots"))
+    d.message(["solo trial 1", "Press space to start."])
+    hint = _count(d.pixels(), HINT_RGB)
+    rows = np.flatnonzero(hint.any(axis=1))
+    assert hint.sum() > 300 and rows.min() > 600 - 80     # two lines under the prompt
+    bare = Display(DisplayParams(mode="dots", keys=()))
+    bare.message("Press space to start.")
+    assert _count(bare.pixels(), HINT_RGB).sum() == 0
+    assert "left / right arrow" in KEYS[0] and "Esc" in KEYS[1]
+
+
+def test_the_command_prints_no_alsa_errors_or_pygame_banner(tmp_path):
+    """SDL's audio is never opened (the VIP makes no sound), so ALSA has nothing to complain about."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("SDL_AUDIODRIVER", "PYGAME_HIDE_SUPPORT_PROMPT")}
+    r = subprocess.run([sys.executable, "-m", "vip.play", "clock=fake", "prompts=false", "input.device=keyboard",
+                        "duration_s=0.5", f"out_dir={tmp_path}", "survey=false"],
+                       cwd=tmp_path, env={**env, "SDL_VIDEODRIVER": "dummy", "MLFLOW_DISABLE_TELEMETRY": "true"},
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-1500:]
+    assert "ALSA" not in r.stdout + r.stderr and "pygame community" not in r.stdout
+    assert r.stdout.strip().splitlines()[-1].startswith("[vip.play] solo trial 0")
 
 
 @pytest.mark.parametrize("coherence", [50.0, 20.0, 80.0])

@@ -22,6 +22,7 @@ from typing import Mapping
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 

@@ -24,7 +24,10 @@ def make_devices(cfg: Mapping, human=None, clock=None, events=None, display=None
     """Devices from the config; any of them can be given instead (tests, simulations)."""
     if cfg.get("headless"):
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-        os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    # the VIP makes no sound: without this SDL opens the sound card at pygame.init() and ALSA
+    # prints eight lines of errors on a machine without one; also pygame's greeting banner
+    os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     import pygame
 
     from vip.play.clock import make_clock

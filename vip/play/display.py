@@ -6,7 +6,9 @@ arrow cues), with two deliberate changes, both configurable:
 * the dot field is centred in the window (REF centred it on the pendulum base at y = 540 px with
   a 220-px radius, so its lower half was off-screen);
 * the cue is a filled arrow (head + shaft) rather than a 30-px triangle, so it is visible in
-  peripheral vision while watching the dots.
+  peripheral vision while watching the dots;
+* every prompt ("Press space to start", the crash pause) names the keys at the bottom of the
+  window (`keys`), so a first-time participant needs no instructions sheet.
 
 Random dots (`RandomDots`): `n_dots` positions uniform in the unit disc. Every frame all dots
 rotate about the centre by −Δθ (the change of the pendulum angle since the last frame; a
@@ -25,6 +27,9 @@ BLACK = (0, 0, 0)
 WHITE = (255, 255, 255)
 ARROW_RGB = (139, 0, 0)
 BOUNDS_RGB = (220, 30, 30)
+HINT_RGB = (90, 90, 90)
+KEYS = ("Keys: left / right arrow (or the joystick) push the pendulum,",
+        "space starts a trial and continues after a crash, Esc quits.")
 
 
 @dataclass(frozen=True)
@@ -45,6 +50,7 @@ class DisplayParams:
     show_time: bool = True
     show_metadata: bool = False
     caption: str = "VIP"
+    keys: tuple[str, ...] = KEYS      # shown under every prompt; () for none
 
 
 def unit_disc(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -170,6 +176,11 @@ class Display:
             img = self.font.render(line, True, BLACK)
             self.screen.blit(img, ((self.p.size_px - img.get_width()) // 2, y))
             y += 40
+        y = self.p.size_px - 24 * len(self.p.keys) - 16
+        for line in self.p.keys:
+            img = self.small.render(line, True, HINT_RGB)
+            self.screen.blit(img, ((self.p.size_px - img.get_width()) // 2, y))
+            y += 24
         self.pg.display.flip()
 
     def screenshot(self, path) -> None:
