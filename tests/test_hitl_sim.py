@@ -12,6 +12,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 
+from tests.report_checks import markdown_table_problems  # noqa: E402
+from vip import figures  # noqa: E402
 from vip.hitl_sim import compose, simulate_study  # noqa: E402
 
 ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"}
@@ -94,6 +96,8 @@ def test_the_report_command_reads_a_study_folder(small_study, tmp_path, study):
         assert (written / name).exists(), name
     for name in ("task_metrics", "wilcoxon", "follow", "differences"):
         pd.testing.assert_frame_equal(pd.read_csv(written / f"{name}.csv"), pd.read_csv(res["report"]["paths"][name]))
+    assert markdown_table_problems((written / "report.md").read_text(), "report.md") == []
+    assert figures.problems(written / "differences.png") == []
 
 
 @pytest.mark.parametrize("folder, expected", [

@@ -1,11 +1,13 @@
 """Phase plot: writes a PNG, colours the deflection classes and leaks no figures."""
 from __future__ import annotations
 
+import matplotlib
 import matplotlib.image as mpimg
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from vip import figures
 from vip.plots import phase_plot
 
 
@@ -15,12 +17,10 @@ def frame_of(theta, omega, d) -> pd.DataFrame:
 
 
 def pixel_counts(path) -> dict[str, int]:
+    """Pixels of the paper's red and cyan, drawn as Okabe–Ito vermillion and sky blue."""
     img = mpimg.imread(path)[..., :3]
-    r, g, b = img[..., 0], img[..., 1], img[..., 2]
-    return {
-        "red": int(((r > 0.9) & (g < 0.15) & (b < 0.15)).sum()),
-        "cyan": int(((r < 0.15) & (g > 0.6) & (b > 0.6) & (abs(g - b) < 0.05)).sum()),
-    }
+    near = lambda hex_: (np.abs(img - np.array(matplotlib.colors.to_rgb(hex_))) < 0.04).all(axis=-1)  # noqa: E731
+    return {"red": int(near(figures.VERMILLION).sum()), "cyan": int(near(figures.SKY_BLUE).sum())}
 
 
 def test_writes_png(tmp_path):
@@ -29,6 +29,7 @@ def test_writes_png(tmp_path):
     out = phase_plot(f, tmp_path / "phase.png", title="cell")
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert plt.get_fignums() == []
+    assert figures.problems(out) == []
 
 
 def test_destabilizing_cyan_anticipatory_red(tmp_path):

@@ -10,7 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from vip import metrics
+from tests.report_checks import compile_tex, markdown_table_problems
+from vip import figures, metrics
 
 ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"}
 
@@ -75,10 +76,38 @@ def test_report_writes_every_table_and_figure(store):
     assert pd.read_csv(out / "paper_agreement.csv").query("metric == 'all' and assistant == 'all'")["n_cells"].item() == 0
     assert "hold 3 trials each, no more than the paper's 3" in (out / "table3_by_n.md").read_text()
     assert not (out / "table3_by_n.csv").exists()
-    for fig in ("table3_heatmap.png", "phase_pd_solo.png", "phase_pd_pd.png", "deflection_probabilities.png"):
+    for fig in ("table3_heatmap.png", "table3_crash_forest.png", "phase_pd_solo.png", "phase_pd_pd.png",
+                "deflection_probabilities.png"):
         assert (out / fig).stat().st_size > 1000
+    for ext in (".md", ".csv", ".tex"):
+        assert (out / f"table3_paper_layout{ext}").stat().st_size > 0
     reports = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'report'")
     assert len(reports) == 1
+
+
+def test_every_markdown_table_the_report_writes_is_well_formed(store):
+    mds = sorted((store / "outputs/reports").rglob("*.md"))
+    assert len(mds) >= 6
+    problems = [p for md in mds for p in markdown_table_problems(md.read_text(), md.name)]
+    assert problems == []
+    header = (store / "outputs/reports/table1_solo_pilots.md").read_text().splitlines()[2]
+    assert r"| μ\|θ\| (°) |" in header  # a '|' of a label is escaped, so the label stays one cell
+
+
+def test_every_latex_table_the_report_writes_is_ascii_and_compiles(store, tmp_path):
+    texs = sorted((store / "outputs/reports").rglob("*.tex"))
+    assert {t.stem for t in texs} >= {"table1_solo_pilots", "table3_assisted_minus_solo", "table3_paper_layout",
+                                      "ranking"}
+    for t in texs:
+        assert t.read_text().isascii(), t.name  # every symbol mapped by vip.tables.tex_escape
+    assert r"$\mu{}|{}\theta{}|$ ($^{\circ}$)" in (store / "outputs/reports/table1_solo_pilots.tex").read_text()
+    compile_tex(texs, tmp_path)
+
+
+def test_every_figure_the_report_writes_is_paper_ready(store):
+    pngs = sorted((store / "outputs/reports").rglob("*.png"))
+    assert len(pngs) >= 5
+    assert [p for png in pngs for p in figures.problems(png)] == []
 
 
 def test_kill_and_rerun_leaves_one_finished_run_per_cell(tmp_path):

@@ -3,7 +3,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from vip import sensitivity
+from vip import figures, sensitivity
 
 
 def test_rule_labels_and_pendulum_delay():
@@ -42,3 +42,4 @@ def test_crash_differences_pair_by_pilot_and_trial_within_each_rule(tmp_path):
     assert set(panels["acceptance (default rule)"]["rule"]) == {"ref 60 fps", "ref 60 fps, p=0.5"}
     png = sensitivity.figure(d, tmp_path / "s.png")
     assert png.exists() and png.stat().st_size > 10_000
+    assert figures.problems(png) == []

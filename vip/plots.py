@@ -1,7 +1,8 @@
 """Phase plots of trial logs (ω in deg/s against θ in deg), as in the paper's Fig. 2.
 
-Destabilizing deflections are cyan, anticipatory ones red (classes from `vip.metrics`), every
-other step grey and rasterized so that a cell of several 30-s trials stays a small, fast PNG.
+Destabilizing deflections are sky blue, anticipatory ones vermillion (the paper's cyan and red,
+from the colour-blind-safe Okabe–Ito palette; classes from `vip.metrics`), every other step grey
+and rasterized so that a cell of several 30-s trials stays a small, fast PNG.
 Headless: the Agg backend is used and every figure is closed after saving.
 """
 from __future__ import annotations
@@ -15,10 +16,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from vip import figures  # noqa: E402
 from vip.metrics import Definitions, anticipatory, destabilizing  # noqa: E402
 from vip.sim.physics import PhysicsParams  # noqa: E402
 
-COLOURS = {"other": "0.6", "destabilizing": "c", "anticipatory": "r"}
+COLOURS = {"other": figures.GREY, "destabilizing": figures.SKY_BLUE, "anticipatory": figures.VERMILLION}
 
 
 def phase_plot(frame: pd.DataFrame, path, title: str | None = None,
@@ -38,7 +40,7 @@ def phase_plot(frame: pd.DataFrame, path, title: str | None = None,
     if other.size > max_other_points:
         other = other[np.linspace(0, other.size - 1, max_other_points).astype(int)]
 
-    fig, ax = plt.subplots(figsize=(6, 4.5), dpi=100)
+    fig, ax = plt.subplots(figsize=(6, 4.5))
     try:
         style = dict(linestyle="none", marker=".", markersize=2, rasterized=True)
         for name, idx in (("other", other), ("destabilizing", np.flatnonzero(destab)),
@@ -58,8 +60,7 @@ def phase_plot(frame: pd.DataFrame, path, title: str | None = None,
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="upper right", fontsize=7, markerscale=4)
         fig.tight_layout()
-        path = Path(path)
-        fig.savefig(path, format="png")
-    finally:
+    except BaseException:
         plt.close(fig)
-    return path
+        raise
+    return figures.save(fig, path)

@@ -6,14 +6,16 @@ and writes to `out_dir` (and to a report run):
 - Table 1: solo pilots (crashes summed over trials, other metrics averaged) — md, csv, tex;
 - Table 3 (`vip.differences`): assisted − solo per metric, pilot and assistant, with paired
   two-tailed t-tests over trials, Holm correction per metric across cells, Cohen's d_z and
-  bootstrap 95 % CIs — md, csv, tex;
+  bootstrap 95 % CIs — md, csv, tex; and in the paper's layout (assistant × metric, each cell
+  Good / Medium / Bad, MARS over VIP) — md, csv, tex;
 - a ranking of assistants by crash reduction (then % destab, then mean |θ|);
 - Table 3 on each cell's first `paper_n_trials` trials beside Table 3 on all of them, with the
   number of Holm-significant cells of each (`table3_by_n`);
 - the agreement with the paper (`vip.paper_agreement`): signs of the paper's Table 3 per metric
   and assistant, and its stated findings re-tested at the store's n (`paper_agreement`);
-- figures: Table-3 heatmaps, phase plots per pilot solo vs its best assistant (Fig. 2 style),
-  deflection traces of chosen assistants beside a synthetic person (Fig. 1 style), and
+- figures (styled and saved by `vip.figures`): Table-3 heatmaps, a forest plot of Table 3's
+  crash cells with their 95 % CIs, phase plots per pilot solo vs its best assistant (Fig. 2
+  style), deflection traces of chosen assistants beside a synthetic person (Fig. 1 style), and
   P(destabilizing) / P(corrective) vs |θ| of the solo pilots (Fig. 3 style).
 Nothing is computed from live objects: only what the store holds.
 """
@@ -32,7 +34,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
-from vip import metrics, sensitivity  # noqa: E402
+from vip import figures, metrics, sensitivity  # noqa: E402
 from vip import paper_agreement as pa  # noqa: E402
 from vip.config import to_container  # noqa: E402
 from vip.differences import TABLE_METRICS, first_trials, ranking, table3, trials_per_cell  # noqa: E402
@@ -41,6 +43,8 @@ from vip.tables import latex, markdown  # noqa: E402
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 LABELS = {"crashes": "Crashes", "pct_destab": "% destab.", "mean_abs_theta_deg": "μ|θ| (°)",
           "sd_theta_deg": "σ(θ) (°)", "mean_abs_omega_deg_s": "μ|ω| (°/s)", "rms_omega_deg_s": "RMS ω (°/s)"}
+DIFF_LABELS = {"crashes": "Δ crashes (count, summed over trials)", "pct_destab": "Δ % destab. (percentage points)",
+               **{m: f"Δ {LABELS[m]}" for m in TABLE_METRICS[2:]}}
 
 
 def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
@@ -172,15 +176,66 @@ def heatmap(t3: pd.DataFrame, path: Path) -> Path:
         w = t3[t3["metric"] == m].pivot(index="assistant", columns="pilot", values="diff")
         lim = np.nanmax(np.abs(w.to_numpy())) or 1.0
         im = ax.imshow(w.to_numpy(float), cmap="RdBu_r", vmin=-lim, vmax=lim, aspect="auto")
+        first = ax is np.atleast_1d(axes)[0]
         ax.set_xticks(range(w.shape[1]), w.columns, rotation=45, ha="right", fontsize=7)
-        ax.set_yticks(range(w.shape[0]), w.index if ax is np.atleast_1d(axes)[0] else [], fontsize=7)
+        ax.set_yticks(range(w.shape[0]), w.index if first else [], fontsize=7)
+        ax.set_xlabel("pilot", fontsize=8)
+        if first:
+            ax.set_ylabel("assistant", fontsize=8)
         ax.set_title(f"Δ {LABELS[m]}", fontsize=9)
-        fig.colorbar(im, ax=ax, shrink=0.7)
+        fig.colorbar(im, ax=ax, shrink=0.7).set_label(DIFF_LABELS[m], fontsize=7)
     fig.suptitle("assisted − solo (blue = improvement)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return figures.save(fig, path)
+
+
+def forest_plot(t3: pd.DataFrame, alpha: float, path: Path, order: list[str] | None = None,
+                failed: list[str] = ()) -> Path | None:
+    """Table 3's crash cells as a forest plot: per assistant (in `order`, e.g. the ranking's) and
+    pilot the mean paired crash difference per trial with its bootstrap 95 % CI, the interval
+    Table 3's crash cell (that mean times n) is tested on; filled markers are Holm-significant,
+    † marks the assistants that failed their solo check, as in Table 3."""
+    d = t3[t3["metric"] == "crashes"]
+    if d.empty:
+        return None
+    paper = [f"{g}_{task}" for task in ("mars", "vip") for g in ("good", "med", "bad")]
+    present = set(d["pilot"])
+    pilots = [p for p in paper if p in present] + sorted(present - set(paper))
+    assistants = [a for a in (order or []) if a in set(d["assistant"])]
+    assistants += sorted(set(d["assistant"]) - set(assistants))
+    cell = d.set_index(["assistant", "pilot"])
+    step = 0.8 / len(pilots)
+    fig, ax = plt.subplots(figsize=(8.5, 0.32 * len(assistants) * max(1.0, len(pilots) / 3) + 1.6))
+    handles = []
+    for j, (pilot, style) in enumerate(zip(pilots, figures.series_styles(len(pilots)))):
+        rows = [(i, cell.loc[(a, pilot)]) for i, a in enumerate(assistants) if (a, pilot) in cell.index]
+        y = np.array([i + (j - (len(pilots) - 1) / 2) * step for i, _ in rows])
+        mean = np.array([r["mean_trial_diff"] for _, r in rows], float)
+        lo = np.array([r["ci_low"] for _, r in rows], float)
+        hi = np.array([r["ci_high"] for _, r in rows], float)
+        sig = np.array([r["t_p_holm"] < alpha for _, r in rows], bool)
+        ax.errorbar(mean, y, xerr=[mean - lo, hi - mean], fmt="none", ecolor=style["color"], elinewidth=0.9,
+                    capsize=1.5)
+        for filled in (True, False):
+            k = sig == filled
+            ax.plot(mean[k], y[k], linestyle="none", marker=style["marker"], markersize=4, color=style["color"],
+                    markerfacecolor=style["color"] if filled else "white")
+        handles.append(plt.Line2D([], [], linestyle="none", marker=style["marker"], color=style["color"],
+                                  markersize=4, label=pilot))
+    ax.axvline(0.0, color="0.3", linewidth=0.8, linestyle="--")
+    ax.set_yticks(range(len(assistants)), [f"{a} †" if a in failed else a for a in assistants], fontsize=7)
+    ax.set_ylim(len(assistants) - 0.5, -0.5)
+    ax.set_ylabel("assistant")
+    ax.set_xlabel(f"crashes per trial, assisted − solo (count; mean and bootstrap 95 % CI, "
+                  f"n = {trials_per_cell(d)} paired trials)")
+    handles += [plt.Line2D([], [], linestyle="none", marker="o", color="0.3", markersize=4,
+                           label=f"filled: Holm p < {alpha:g}"),
+                plt.Line2D([], [], linestyle="none", marker="o", color="0.3", markerfacecolor="white", markersize=4,
+                           label="open: not significant")]
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax.set_title("Table 3, crashes: assisted − solo per assistant and pilot (negative = fewer crashes)", fontsize=9)
+    fig.tight_layout()
+    return figures.save(fig, path)
 
 
 def trial_log(run_id: str) -> pd.DataFrame:
@@ -224,18 +279,16 @@ def deflection_traces(cells: pd.DataFrame, assistants: list[str], person: str, o
     if not series:
         return None
     fig, axes = plt.subplots(len(series), 1, figsize=(8, 1.8 * len(series)), sharex=True, squeeze=False)
-    for ax, (label, frame, col) in zip(axes[:, 0], series):
+    styles = figures.series_styles(len(series))
+    for ax, (label, frame, col), style in zip(axes[:, 0], series, styles):
         f = frame[(frame["trial"] == frame["trial"].min()) & (frame["t_s"] < seconds)]
-        ax.plot(f["t_s"], f[col], lw=0.8)
+        ax.plot(f["t_s"], f[col], lw=0.8, color=style["color"], linestyle=style["linestyle"])
         ax.set_ylim(-1.05, 1.05)
-        ax.set_ylabel("d")
+        ax.set_ylabel(("joystick" if col == "pilot_action" else "suggested") + " deflection\nd (−1…1)", fontsize=8)
         ax.set_title(label, fontsize=9)
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
-    path = out / "deflection_traces.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return figures.save(fig, out / "deflection_traces.png")
 
 
 def probability_figure(cells: pd.DataFrame, out: Path) -> Path | None:
@@ -287,16 +340,17 @@ def build(cfg: dict) -> dict:
                                     f"Assisted − solo (lower is better), {n_label}; * Holm-corrected paired "
                                     f"t-test p < {alpha:g}{dagger}"))
         layout = table3_paper_layout(t3, alpha).rename(index={a: f"{a} †" for a in failed})
-        layout.to_csv(out / "table3_paper_layout.csv")
-        (out / "table3_paper_layout.md").write_text(
-            f"Assisted − solo in the paper's layout, {n_label}: each cell Good / Medium / Bad twin, MARS twins "
-            f"on the first line, VIP twins on the second; * Holm-corrected paired t-test p < {alpha:g}{dagger}\n\n"
-            f"{markdown(layout)}\n")
-        written["table3_paper_layout"] = out / "table3_paper_layout.md"
+        written.update(_write_table(layout, out / "table3_paper_layout",
+                                    f"Assisted − solo in the paper's layout, {n_label}: each cell Good / Medium / Bad "
+                                    f"twin, MARS twins on the first line, VIP twins on the second; * Holm-corrected "
+                                    f"paired t-test p < {alpha:g}{dagger}", align="c"))
         rank = ranking(t3, alpha)
         rank["solo_check"] = [checks.get(a, "") for a in rank.index]
         written.update(_write_table(rank, out / "ranking", f"Assistants ranked by crash reduction, {n_label}"))
         written["heatmap"] = heatmap(t3, out / "table3_heatmap.png")
+        forest = forest_plot(t3, alpha, out / "table3_crash_forest.png", list(rank.index), failed)
+        if forest:
+            written["forest"] = forest
         for i, p in enumerate(phase_plots(cells, rank, out)):
             written[f"phase_{i}"] = p
     agreement = pa.sign_agreement(t3, alpha)
@@ -453,10 +507,10 @@ def write_table3_by_n(small: pd.DataFrame, full: pd.DataFrame, paper_n: int, tri
     return {"table3_by_n": path}, {"line": line, "metrics": metrics_}
 
 
-def _write_table(df: pd.DataFrame, stem: Path, caption: str) -> dict:
+def _write_table(df: pd.DataFrame, stem: Path, caption: str, align: str = "r") -> dict:
     df.to_csv(stem.with_suffix(".csv"))
     stem.with_suffix(".md").write_text(f"{caption}\n\n{markdown(df)}\n")
-    stem.with_suffix(".tex").write_text(latex(df, caption))
+    stem.with_suffix(".tex").write_text(latex(df, caption, align=align))
     return {stem.name: stem.with_suffix(".md")}
 
 

@@ -107,7 +107,7 @@ def panels(diffs: pd.DataFrame) -> dict[str, pd.DataFrame]:
     return {k: v for k, v in out.items() if not v.empty}
 
 
-def figure(diffs: pd.DataFrame, path: Path, dpi: int = 200) -> Path | None:
+def figure(diffs: pd.DataFrame, path: Path) -> Path | None:
     """Crash difference (assisted − solo per trial, 95 % CI) against the delay in pendulum time,
     one line per assistant, one panel per rule family; acceptance against p."""
     import matplotlib
@@ -118,8 +118,10 @@ def figure(diffs: pd.DataFrame, path: Path, dpi: int = 200) -> Path | None:
     groups = panels(diffs)
     if not groups:
         return None
+    from vip import figures
+
     assistants = sorted(diffs["assistant"].unique())
-    colours = dict(zip(assistants, _palette(len(assistants))))
+    styles = dict(zip(assistants, figures.series_styles(len(assistants))))
     fig, axes = plt.subplots(1, len(groups), figsize=(4.2 * len(groups), 3.8), sharey=True, squeeze=False)
     for ax, (title, g) in zip(axes[0], groups.items()):
         x_col = "acceptance_prob" if title.startswith("acceptance") else "pendulum_delay_s"
@@ -129,24 +131,16 @@ def figure(diffs: pd.DataFrame, path: Path, dpi: int = 200) -> Path | None:
                 continue
             x = s[x_col].to_numpy(float)
             ax.errorbar(x, s["mean_diff"], yerr=[s["mean_diff"] - s["ci95_low"], s["ci95_high"] - s["mean_diff"]],
-                        marker="o", ms=3, capsize=2, lw=1.2, color=colours[a], label=a)
+                        ms=3, capsize=2, lw=1.2, label=a, **styles[a])
         ax.axhline(0.0, color="0.4", lw=0.8, ls="--")
         ax.set_title(title, fontsize=10)
-        ax.set_xlabel("acceptance probability" if x_col == "acceptance_prob" else "suggestion delay in pendulum time (s)")
+        ax.set_xlabel("acceptance probability (0…1)" if x_col == "acceptance_prob"
+                      else "suggestion delay in pendulum time (s)")
     n = int(diffs["n"].max())
-    axes[0][0].set_ylabel(f"crashes per trial, assisted − solo\n(mean, 95 % CI, n = {n} paired trials)")
+    axes[0][0].set_ylabel(f"crashes per trial, assisted − solo (count;\nmean, 95 % CI, n = {n} paired trials)")
     axes[0][-1].legend(fontsize=7, loc="best")
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
-
-
-def _palette(n: int) -> list:
-    """Distinct colour-blind-safe colours (Okabe–Ito, then Tol's muted) for n series."""
-    base = ["#000000", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7",
-            "#332288", "#88CCEE", "#44AA99", "#117733", "#999933", "#DDCC77", "#882255", "#AA4499"]
-    return [base[i % len(base)] for i in range(n)]
+    return figures.save(fig, path)
 
 
 def findings_by_rule(trials: pd.DataFrame, families: dict[str, str], alpha: float, alike_within: float) -> pd.DataFrame:

@@ -39,6 +39,7 @@ from vip.tables import markdown
 FOLLOW_WINDOW_S = 0.45
 DIFF_METRICS = ("crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean_abs_omega_deg_s",
                 "rms_omega_deg_s", "mean_abs_d")
+DIFF_TICKS = ("crashes (count)", "% destab. (pp)", "μ|θ| (°)", "σ(θ) (°)", "μ|ω| (°/s)", "RMS ω (°/s)", "μ|d| (0…1)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -215,6 +216,8 @@ def difference_figure(diff: pd.DataFrame, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from vip import figures
+
     tasks = list(dict.fromkeys(zip(diff["session"], diff["task"])))
     fig, axes = plt.subplots(1, max(len(tasks), 1), figsize=(5 * max(len(tasks), 1), 4), squeeze=False)
     for ax, (session, task) in zip(axes[0], tasks):
@@ -222,15 +225,18 @@ def difference_figure(diff: pd.DataFrame, path: Path) -> None:
         means = d.groupby("assistant")[list(DIFF_METRICS)].mean()
         x = np.arange(len(DIFF_METRICS))
         width = 0.8 / max(len(means), 1)
-        for k, (label, row) in enumerate(means.iterrows()):
-            ax.bar(x + k * width, row.to_numpy(float), width, label=label)
+        hatches = ["", "//", "..", "xx"]
+        for k, ((label, row), style) in enumerate(zip(means.iterrows(), figures.series_styles(len(means)))):
+            ax.bar(x + k * width, row.to_numpy(float), width, label=label, color=style["color"],
+                   hatch=hatches[(k // len(figures.OKABE_ITO)) % len(hatches)], edgecolor="white")
         ax.axhline(0, color="k", lw=0.5)
-        ax.set_xticks(x + 0.4 - width / 2, DIFF_METRICS, rotation=60, ha="right", fontsize=7)
+        ax.set_xticks(x + 0.4 - width / 2, DIFF_TICKS, rotation=60, ha="right", fontsize=7)
+        ax.set_xlabel("metric")
+        ax.set_ylabel("assisted − solo (in each metric's unit)")
         ax.set_title(f"session {session}: {task} − solo", fontsize=9)
         ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    figures.save(fig, path)
 
 
 # ---------------------------------------------------------------------------------------------

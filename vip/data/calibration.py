@@ -117,21 +117,21 @@ def checks(table: pd.DataFrame, probs: dict[str, pd.DataFrame]) -> dict[str, boo
 
 
 def plot_probabilities(probs: dict[str, pd.DataFrame], path: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
-    colours = {"good": "tab:green", "medium": "tab:orange", "bad": "tab:red"}
-    for g, p in probs.items():
+    from vip import figures
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    colours = [s["color"] for s in figures.series_styles(len(probs))]
+    for (g, p), colour in zip(probs.items(), colours):
         x = 0.5 * (p["theta_lo_deg"] + p["theta_hi_deg"])
-        ax.plot(x, p["p_destab"], "-o", color=colours.get(g), label=f"{g}: destabilizing", markersize=3)
-        ax.plot(x, p["p_corrective"], "--s", color=colours.get(g), label=f"{g}: corrective", markersize=3)
+        ax.plot(x, p["p_destab"], "-o", color=colour, label=f"{g}: destabilizing", markersize=3)
+        ax.plot(x, p["p_corrective"], "--s", color=colour, label=f"{g}: corrective", markersize=3)
     ax.set_xlabel("|θ| (deg)")
-    ax.set_ylabel(f"probability among commands (|d| ≥ {IDLE_ABS_D})")
+    ax.set_ylabel(f"probability (0…1) among commands\nwith |d| ≥ {IDLE_ABS_D}")
     ax.set_ylim(0, 1)
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("Destabilizing vs corrective deflections (pyvip, solo)")
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return figures.save(fig, path)
 
 
 def mars_physics_label(p) -> str:
