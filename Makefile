@@ -67,6 +67,8 @@ report: ## Table 1, Table 3, statistics, ranking and figures from the MLflow sto
 
 reproduce: setup data models pilots grid sensitivity report ## the main job end to end (PROFILE=quick|paper), each step skipping what is built
 
+# optional: pdflatex (apt-get install -y texlive-latex-base texlive-latex-recommended) lets the report
+# tests compile the .tex tables; without it those tests skip
 test: setup ## the fast test suite
 	$(PY) -m pytest -q
 
