@@ -22,6 +22,7 @@ from typing import Mapping
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
@@ -170,8 +171,7 @@ def main(argv: list[str] | None = None) -> None:
 
     argv = sys.argv[1:] if argv is None else argv
     if any(a in HELP_FLAGS for a in argv):
-        print(app_help(__doc__, CONF_DIR, "play", extra={"study": "hitl_sim"},
-                       footer="Any key of conf/play.yaml: key=value; of conf/finetune.yaml: finetune.key=value."))
+        print(app_help(__doc__, CONF_DIR, "play", help_name="hitl_sim"))
         return
     try:
         simulate_study(argv)
