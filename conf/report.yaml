@@ -13,6 +13,7 @@ sensitivity_experiment: digital_twins_sensitivity   # its report goes to <out_di
 out_dir: outputs/reports
 filter: ""                     # extra MLflow filter, e.g. "tags.`vip.sweep_id` = '...'"
 alpha: 0.05                    # significance level of every '*', Holm count and verdict of the report
+compare_to: null               # another report folder (e.g. the paper profile's outputs/reports): profile_agreement.md compares signs
 paper_n_trials: 3              # the paper's trials per cell: Table 3 is also given on each cell's first this many
 alike_within: 0.35             # relative solo difference up to which two twins count as "roughly consistent"
 assistant_families:            # family → module of an assistant's `_target_` ("RL beats DL" compares them)

@@ -36,6 +36,7 @@ from omegaconf import DictConfig  # noqa: E402
 
 from vip import figures, metrics, sensitivity  # noqa: E402
 from vip import paper_agreement as pa  # noqa: E402
+from vip import profile_agreement  # noqa: E402
 from vip.config import to_container  # noqa: E402
 from vip.differences import TABLE_METRICS, first_trials, ranking, table3, trials_per_cell  # noqa: E402
 from vip.tables import latex, markdown  # noqa: E402
@@ -310,6 +311,7 @@ def build(cfg: dict) -> dict:
     from vip import tracking
 
     tracking.prepare_store(cfg["tracking"])
+    compare_to = cfg.get("compare_to")
     out = Path(cfg["out_dir"])
     out.mkdir(parents=True, exist_ok=True)
     cells = cell_runs(cfg["tracking"].get("experiment", "vip"), cfg.get("filter") or "")
@@ -361,6 +363,8 @@ def build(cfg: dict) -> dict:
     by_n, summary = write_table3_by_n(table3(first_trials(trials, paper_n)), t3, paper_n,
                                       int(trials.groupby("run_id").size().max()), alpha, out)
     written.update(by_n)
+    if compare_to and not t3.empty:
+        written["profile_agreement"] = profile_agreement.write(out, compare_to, out, ("this store", str(compare_to)))
     if failed:
         print(f"[vip] report: failed their solo check (marked † in Table 3, solo_check in the ranking): "
               f"{', '.join(failed)}")
@@ -530,6 +534,13 @@ def _hydra_main(cfg: DictConfig):
             return human_ai_report(root, str(Path(c["out_dir"]) / str(study["name"])))
         except ValueError as e:
             fail("vip.report", f"study.out_dir={str(root)!r} is invalid: {e}; {expected}")
+    if c.get("compare_to"):  # checked before any work, so a wrong folder costs nothing
+        from vip.cli import fail
+
+        try:
+            profile_agreement.read_table3(c["compare_to"])
+        except (FileNotFoundError, ValueError) as e:
+            fail("vip.report", str(e))
     return build(c)
 
 
