@@ -52,15 +52,15 @@ pilots: models ## pick the MARS twins by k-means, train the VIP twins and the Go
 	$(PY) -m vip.select_pilots --profile $(PROFILE)
 
 grid: ## the digital-twins study: 6 pilots × (21 assistants + solo), GRID_TRIALS × 30-s trials per cell
-	$(PY) -m vip.run -m experiment=digital_twins trial.n_trials=$(GRID_TRIALS)
+	$(PY) -m vip.run -m experiment=digital_twins trial.n_trials=$(GRID_TRIALS) profile=$(PROFILE)
 
 sensitivity: ## the answer under 11 pilot-response rules: 6 twins × 9 assistants, 10 trials per cell
-	$(PY) -m vip.run -m experiment=digital_twins_sensitivity
+	$(PY) -m vip.run -m experiment=digital_twins_sensitivity profile=$(PROFILE)
 
 grid-full: ## the appendix grid (26 assistants): trains the five extra DL assistants, then runs it
 	$(PY) -m vip.train -m experiment=dl_zoo_extra profile=$(PROFILE)
 	$(PY) -m vip.train model=dl/mlp model.subset=good model.window_s=0 profile=$(PROFILE)
-	$(PY) -m vip.run -m experiment=digital_twins_full trial.n_trials=$(GRID_TRIALS)
+	$(PY) -m vip.run -m experiment=digital_twins_full trial.n_trials=$(GRID_TRIALS) profile=$(PROFILE)
 
 report: ## Table 1, Table 3, statistics, ranking and figures from the MLflow store → outputs/reports/
 	$(PY) -m vip.report
@@ -95,7 +95,8 @@ bench: setup ## benchmarks: engine (wall vs network forward time), data generati
 	$(PY) benchmarks/analysis.py
 	SDL_VIDEODRIVER=dummy SDL_AUDIODRIVER=dummy $(PY) benchmarks/play.py
 
-ui: setup ## MLflow UI on http://127.0.0.1:5000 for this store
+ui: setup ## MLflow UI on http://127.0.0.1:5000 for this store, after a link to one pilot's cells by crash difference
+	@$(PY) -m vip.tracking ui-url --uri sqlite:///outputs/mlflow.db --base http://127.0.0.1:5000
 	MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false $(VENV)/bin/mlflow ui --backend-store-uri sqlite:///outputs/mlflow.db --host 127.0.0.1 --port 5000 --workers 1
 
 clean: ## delete generated outputs (the MLflow store, data, models, reports)

@@ -17,6 +17,9 @@ defaults:
 
 # Rerun a cell even if the store already holds a FINISHED run with the same resume key.
 force: false
+# Whose trained models the cells use: every trained model is named `models:/<name>@${profile}`, the
+# version `python -m vip.train ... profile=<profile>` registered last (quick | paper).
+profile: quick
 # Cell groups. null, null: the job is one cell. Lists of options (assistants=[none,pd,sac],
 # pilots=[pd,human_good]): the job is every listed pilot (or `pilot`) × every listed assistant
 # (or `assistant`), simulated together — each pilot and assistant network evaluated once per

@@ -10,6 +10,8 @@ assistant_key: ???             # `assistant=` on the command line: a key of stud
 data_dir: ${study.out_dir}     # `data=` on the command line: the study's output folder
 target: model_flipped          # model_flipped: −model_action (REF's study notebook) | human: the person's input
 seed: 0
+tracking:
+  experiment: ${study.name}    # the study's own experiment (human_ai; hitl_sim for make hitl-sim)
 
 bc:                            # rl: behaviour cloning of the SB3 actor toward the person's direction
   optimizer: Adam              # REF: Adadelta lr 1e-5 with StepLR 0.7 (its updates were negligible)

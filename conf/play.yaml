@@ -58,6 +58,9 @@ input:
     cue_deflection: 0.5        # how far the person pushes when following an arrow
 
 mlflow: false                  # true: one MLflow run per finished task in `tracking`'s store
+tracking:
+  experiment: ${oc.select:study.name,human_ai}   # the study's own experiment (human_ai; hitl_sim for make hitl-sim)
+profile: quick                 # `assistant=` / `crash_predictor=gru` name trained models by this profile's alias
 
 hydra:
   run:

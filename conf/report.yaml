@@ -9,6 +9,7 @@ defaults:
 tracking:
   experiment: digital_twins    # the grid's MLflow experiment (experiments/digital_twins.yaml)
 sensitivity_experiment: digital_twins_sensitivity   # its report goes to <out_dir>/sensitivity when present
+report_experiment: reports     # the MLflow experiment of the report's own run (tables and figures as artifacts)
 out_dir: outputs/reports
 filter: ""                     # extra MLflow filter, e.g. "tags.`vip.sweep_id` = '...'"
 alpha: 0.05                    # significance level of every '*', Holm count and verdict of the report

@@ -10,8 +10,11 @@ defaults:
   - override hydra/launcher: joblib2   # joblib, 2 workers; hydra/launcher=local|slurm for submitit
 
 profile: quick                 # quick: minutes, for CI and trying things out; paper: the study's budgets
+                               # (also the alias the new version gets: models:/<name>@quick)
 seed: 0
 force: false                   # retrain even if a FINISHED run with the same config exists
+tracking:
+  experiment: training         # the MLflow experiment of every training run (vip.select_pilots' too)
 
 hydra:
   run:

@@ -168,9 +168,17 @@ def test_tiny_training_run_through_vip_train(store, tmp_path, monkeypatch):
     assert np.isfinite(out["test_mae"]) and out["epochs_run"] >= 1
     pol = dl_policy("models:/vip-dl-mlp-good_med_bad-w0.1-mars")
     assert pol.window_samples == 6 and pol.sample_rate_hz == 50.0
-    mv = registry.resolve("vip-dl-mlp-good_med_bad-w0.1-mars")
+    mv = registry.resolve("models:/vip-dl-mlp-good_med_bad-w0.1-mars@quick")  # the profile's alias, as configs name it
+    assert str(mv.version) == out["version"]
     assert mv.tags["train_command"].startswith("python -m vip.train model=dl/mlp model.subset=good_med_bad")
+    assert mv.description.startswith("MLP network on MARS Good+Medium+Bad human data (0.1-s window, 50 Hz")
+    client = mlflow.MlflowClient()
+    assert client.get_run(mv.run_id).info.run_name == "vip-dl-mlp-good_med_bad-w0.1-mars"
     assert "skipped" in train.train(cfg)
+    # a version registered before the trainer set the alias gets it when its training is skipped
+    client.delete_registered_model_alias(mv.name, "quick")
+    assert "skipped" in train.train(cfg)
+    assert str(registry.resolve(f"models:/{mv.name}@quick").version) == str(mv.version)
     monkeypatch.setattr("vip.models.store.FORMAT", 0)  # the run above stands for an older format
     again = train.train(cfg)
     assert "skipped" not in again and int(again["version"]) == int(mv.version) + 1

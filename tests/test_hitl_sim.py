@@ -64,9 +64,12 @@ def test_two_simulated_participants_run_both_sessions_finetune_and_report(small_
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient()
-    exp = client.get_experiment_by_name("vip")
+    exp = client.get_experiment_by_name("hitl_sim")  # the simulated study's own experiment
     runs = client.search_runs([exp.experiment_id], "tags.`vip.kind` = 'human_task'", max_results=100)
     assert len(runs) == 2 * 6 and {r.data.tags["vip.task"] for r in runs} >= {"coaching", "assisted_finetuned"}
+    tuned_runs = client.search_runs([exp.experiment_id], "tags.`vip.kind` = 'finetune'", max_results=100)
+    assert sorted(r.data.tags["vip.assistant"] for r in tuned_runs) == ["A", "B"]
+    assert client.get_experiment_by_name("human_ai") is None  # nothing of it in the real study's
     mv = client.get_model_version_by_alias("vip-pd-pd-soft", "hitl")
     assert float(mv.tags["kp"]) == pytest.approx(res["finetuned"]["A"]["kp_after"])
     paths = res["report"]["paths"]

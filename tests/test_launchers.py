@@ -30,7 +30,7 @@ def sweep(cwd: Path, *extra: str) -> subprocess.CompletedProcess:
 def per_trial_by_key(cwd: Path) -> dict[str, pd.DataFrame]:
     """{resume key: per_trial_metrics.csv} for every FINISHED cell run of the sweep in `cwd`."""
     client = MlflowClient(f"sqlite:///{cwd}/outputs/mlflow.db")
-    exp = client.get_experiment_by_name("vip")
+    exp = client.get_experiment_by_name("smoke")  # experiment=smoke's own experiment
     runs = client.search_runs([exp.experiment_id], filter_string="tags.`vip.kind` = 'cell'")
     assert {r.info.status for r in runs} == {"FINISHED"}
     parent = {r.data.tags.get("mlflow.parentRunId") for r in runs}

@@ -261,12 +261,13 @@ def test_vip_run_refuses_a_pickled_model_before_anything_runs(root, tmp_path):
         exp = tracking.prepare_store({"uri": uri, "artifact_root": str(tmp_path / "outputs" / "mlartifacts"),
                                       "experiment": "vip"})
         version = _old_torch_version(CrashGRU(hidden=4, dense=2), "vip-crash-gru", exp)
+        registry.set_alias("vip-crash-gru", "quick", version)  # as its trainer aliased it
         r = subprocess.run([sys.executable, "-m", "vip.run", "pilot=pd", "assistant=pd", "crash_predictor=gru",
                             "trial.duration_s=1"], cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
         lines = r.stderr.strip().splitlines()
         assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
         assert lines[0].startswith(f"vip.run: error: models:/vip-crash-gru/{version} holds pickled code (")
-        assert lines[0].endswith("retrain with `make models` (or `python -m vip.train model=crash/gru`)")
+        assert lines[0].endswith("retrain with `make models` (or `python -m vip.train model=crash/gru profile=quick`)")
         assert len(mlflow.search_runs(experiment_ids=[exp])) == 1  # the logging run; no cell ran
     finally:
         mlflow.set_tracking_uri(previous[0])

@@ -25,7 +25,7 @@ def store(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("report")
     r = run(tmp, "vip.run", "-m", "experiment=smoke", "trial.duration_s=4")
     assert r.returncode == 0, r.stderr[-2000:]
-    r = run(tmp, "vip.report", "tracking.experiment=vip")  # the smoke sweep logs to the default experiment
+    r = run(tmp, "vip.report", "tracking.experiment=smoke")  # the smoke sweep's own experiment
     assert r.returncode == 0, r.stderr[-2000:]
     mlflow.set_tracking_uri(f"sqlite:///{tmp}/outputs/mlflow.db")
     return tmp
@@ -33,7 +33,7 @@ def store(tmp_path_factory):
 
 def recomputed(tmp):
     client = mlflow.MlflowClient()
-    runs = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
+    runs = mlflow.search_runs(experiment_names=["smoke"], filter_string="tags.`vip.kind` = 'cell'")
     out = {}
     for _, r in runs.iterrows():
         path = client.download_artifacts(r["run_id"], "trials.parquet", str(tmp / r["run_id"]))
@@ -56,8 +56,11 @@ def test_tables_match_the_trial_logs(store):
 
 
 def test_cell_runs_carry_their_differences(store):
-    runs = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.assistant` = 'pd'")
+    runs = mlflow.search_runs(experiment_names=["smoke"], filter_string="tags.`vip.assistant` = 'pd'")
     assert len(runs) == 3 and runs["metrics.diff_crashes"].notna().all()
+    # readable without extra columns: named <pilot>/<assistant>, rule, seed and trial count as tags
+    assert set(runs["tags.mlflow.runName"]) == {"pd/pd"} and set(runs["tags.vip.seed"]) == {"0", "1", "2"}
+    assert set(runs["tags.vip.rule"]) == {"ref 60 fps"} and set(runs["tags.vip.n_trials"]) == {"3"}
     logs = recomputed(store)
     for _, r in runs.iterrows():
         seed = int(r["tags.vip.seed"])
@@ -77,8 +80,12 @@ def test_report_writes_every_table_and_figure(store):
     assert not (out / "table3_by_n.csv").exists()
     for fig in ("table3_heatmap.png", "phase_pd_solo.png", "phase_pd_pd.png", "deflection_probabilities.png"):
         assert (out / fig).stat().st_size > 1000
-    reports = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'report'")
-    assert len(reports) == 1
+    reports = mlflow.search_runs(experiment_names=["reports"], filter_string="tags.`vip.kind` = 'report'")
+    assert len(reports) == 1 and reports["tags.mlflow.runName"].item() == "report smoke"
+    assert reports["tags.vip.source_experiment"].item() == "smoke"
+    # the experiment it read holds its cells and their sweep only
+    kinds = mlflow.search_runs(experiment_names=["smoke"])["tags.vip.kind"]
+    assert set(kinds) == {"cell", "sweep"}
 
 
 def test_kill_and_rerun_leaves_one_finished_run_per_cell(tmp_path):

@@ -113,7 +113,16 @@ def test_train_entry_point_end_to_end(store):
     mv = MlflowClient().get_model_version_by_alias("vip-rl-ddpg", "quick")
     assert str(mv.version) == str(int(result["registered_version"]))
     run = MlflowClient().get_run(mv.run_id)
-    assert run.info.run_name == "train/ddpg" and run.info.status == "FINISHED"
+    # named by its registered model, in the experiment of training runs
+    assert run.info.run_name == "vip-rl-ddpg seed=1" and run.info.status == "FINISHED"
+    assert MlflowClient().get_experiment(run.info.experiment_id).name == "training"
+    # tagged and described as the DL zoo's versions are
+    assert {k: mv.tags[k] for k in ("algo", "sb3_algo", "seed", "profile", "train_command", "timesteps")} == {
+        "algo": "ddpg", "sb3_algo": "ddpg", "seed": "1", "profile": "quick",
+        "train_command": "python -m vip.train model=rl/ddpg profile=quick", "timesteps": "200"}
+    assert float(mv.tags["solo_crashes"]) == result["solo_crashes"]
+    assert mv.description.startswith("DDPG assistant (stable-baselines3 DDPG, 50 Hz")
+    assert mv.description.endswith("Profile quick, seed 1. Train: python -m vip.train model=rl/ddpg profile=quick")
 
 
 def test_missing_model_fails_at_once_with_the_train_command(store):

@@ -174,9 +174,9 @@ def test_a_group_naming_an_unregistered_model_fails_before_anything_runs(tmp_pat
     r = vip_run(tmp_path, "-m", "pilots=[pd,human_good]", "assistants=[none,pd,ddpg]")
     assert r.returncode == 2
     errors = [line for line in r.stderr.splitlines() if "error" in line]  # (importing SB3 warns on stderr)
-    assert len(errors) == 1 and errors[0].startswith("vip.run: error: model 'models:/vip-rl-ddpg' is not "
+    assert len(errors) == 1 and errors[0].startswith("vip.run: error: model 'models:/vip-rl-ddpg@quick' is not "
                                                      "registered"), r.stderr
-    assert errors[0].endswith("train it with: python -m vip.train model=rl/ddpg")
+    assert errors[0].endswith("train it with: python -m vip.train model=rl/ddpg profile=quick")
     mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/outputs/mlflow.db")
     assert mlflow.search_runs(experiment_names=["vip"]).empty  # no sweep, no cell started
 

@@ -71,7 +71,7 @@ def test_four_concurrent_submitit_jobs_against_the_server(tracking_server, tmp_p
 
     # everything read back through the REST API
     client = MlflowClient(tracking_server.uri)
-    exp = client.get_experiment_by_name("vip")
+    exp = client.get_experiment_by_name("smoke")  # experiment=smoke's own experiment
     runs = client.search_runs([exp.experiment_id])
     parents = [x for x in runs if x.data.tags.get("vip.kind") == "sweep"]
     cells = [x for x in runs if x.data.tags.get("vip.kind") == "cell"]

@@ -1,6 +1,9 @@
 """Model registry: log trained models, find them by name and alias, load them for the engine.
 
-Configs name models as `models:/<name>@<alias>` (or a bare registered name: newest version).
+Configs name models as `models:/<name>@<alias>`: trained models by their training profile's
+alias (`@quick`, `@paper`, which each trainer moves to the version it registers), the digital
+twins by their role's alias (`@good_mars`, set by vip.select_pilots), fine-tuned assistants by
+`@hitl`. `models:/<name>/<version>` pins a version; a bare name still means the newest version.
 A run whose model is missing fails at once with the command that trains it. Models are stored
 without pickles (vip.models.store: architecture + weights, SB3 spec + state dicts, PD gains), and
 a version whose files hold a pickle — every model logged before this format — is refused with
@@ -96,6 +99,39 @@ def set_alias(name: str, alias: str, version: str | int) -> None:
     MlflowClient().set_registered_model_alias(name, alias, str(version))
 
 
+def describe_version(name: str, version: str | int, tags: dict, description: str,
+                     model_description: str | None = None) -> None:
+    """Tag a new version and give it a description (and the registered model one), the same way
+    for every trainer: the registry's pages then say what a version is without opening its run.
+    Called before an alias moves to the version, so a reader never sees it bare."""
+    client = MlflowClient()
+    for key, value in tags.items():
+        client.set_model_version_tag(name, str(version), key, str(value))
+    client.update_model_version(name, str(version), description=description)
+    if model_description:
+        client.update_registered_model(name, description=model_description)
+
+
+def alias_run_versions(run_id: str, alias: str) -> list[str]:
+    """Point `alias` at each version a training run registered where the alias is missing or
+    on an older version (never back to an older one); returns the `name/version`s moved. Why:
+    vip.train skips a model already trained with its config, and a version registered before
+    the DL trainer set its profile's alias gets the alias this way (as a retrained one would)."""
+    client = MlflowClient()
+    moved = []
+    for mv in client.search_model_versions(f"run_id = '{run_id}'"):
+        try:
+            current = client.get_model_version_by_alias(mv.name, alias)
+        except MlflowException as e:
+            if e.error_code not in NOT_FOUND:
+                raise
+            current = None
+        if current is None or int(current.version) < int(mv.version):
+            set_alias(mv.name, alias, mv.version)
+            moved.append(f"{mv.name}/{mv.version}")
+    return moved
+
+
 def _log(files: Path, registered_name: str, example: np.ndarray, output: np.ndarray,
          pip_requirements: list[str], metadata: dict):
     """Log a model directory (vip.models.store) as a pyfunc whose loader is vip.models.store —
@@ -127,10 +163,12 @@ def log_torch(module, registered_name: str):
                     {"kind": "network", "class": type(module).__name__})
 
 
-def log_sb3(model, m, profile: str, tags: dict[str, str] | None = None):
+def log_sb3(model, m, profile: str, tags: dict[str, str] | None = None, description: str = "",
+            model_description: str | None = None):
     """Log an SB3 assistant as its spec + state dicts (vip.models.store) and register it as
-    `m["registered_name"]` (training kind `m["algo"]`) with alias `profile`; `tags` go on the new
-    version before the alias moves to it (a reader never sees it untagged). Inside an active run."""
+    `m["registered_name"]` (training kind `m["algo"]`) with alias `profile`; `tags` and the
+    `description` go on the new version before the alias moves to it (a reader never sees it
+    untagged). Inside an active run."""
     rng = np.random.default_rng(0)
     theta, omega = rng.uniform(-0.5, 0.5, 4), rng.uniform(-2.0, 2.0, 4)
     example = np.stack([np.cos(theta), np.sin(theta), omega], axis=1).astype(np.float32)  # [cos θ, sin θ, ω]
@@ -140,8 +178,11 @@ def log_sb3(model, m, profile: str, tags: dict[str, str] | None = None):
         spec = store.read_sb3_spec(files)
         mv = _log(files, m["registered_name"], example, np.asarray(output, np.float64)[:, 0], SB3_REQUIREMENTS,
                   {"kind": spec["kind"], "algo": spec["algo"]})
-    for key, value in (tags or {}).items():
-        MlflowClient().set_model_version_tag(m["registered_name"], mv.version, key, value)
+    if description:
+        describe_version(m["registered_name"], mv.version, tags or {}, description, model_description)
+    else:
+        for key, value in (tags or {}).items():
+            MlflowClient().set_model_version_tag(m["registered_name"], mv.version, key, value)
     set_alias(m["registered_name"], profile, mv.version)
     return MlflowClient().get_model_version(m["registered_name"], mv.version)
 

@@ -317,8 +317,10 @@ def build(cfg: dict) -> dict:
     probs = probability_figure(cells, out)
     if probs:
         written["probabilities"] = probs
-    exp_id = tracking.prepare_store(cfg["tracking"])
-    with mlflow.start_run(experiment_id=exp_id, run_name="report", tags={"vip.kind": "report"}):
+    source = cfg["tracking"].get("experiment", "vip")  # the report's own run goes to `report_experiment`
+    exp_id = tracking.prepare_store({**cfg["tracking"], "experiment": cfg.get("report_experiment") or source})
+    with mlflow.start_run(experiment_id=exp_id, run_name=f"report {source}",
+                          tags={"vip.kind": "report", "vip.source_experiment": source}):
         mlflow.log_metric("n_cells", len(cells))
         mlflow.log_metric("n_trials", len(trials))
         mlflow.log_metrics(summary["metrics"])

@@ -43,9 +43,29 @@ def semantic_config(c: dict) -> dict:
     from vip.registry import resolved_models
 
     s = {k: c[k] for k in ("physics", "trial", "pilot", "assistant", "crash_predictor")}
+    for role in ("pilot", "assistant", "crash_predictor"):
+        s[role] = key_view(s[role], role, c.get("profile"))
     for role, version in resolved_models({k: s[k] for k in ("pilot", "assistant", "crash_predictor")}).items():
         s[role] = {**s[role], "resolved_model": version}
     return s
+
+
+def key_view(section: dict, role: str, profile: str | None) -> dict:
+    """A config section as the resume key reads it: a model named by the training profile's
+    alias (`models:/vip-rl-sac@quick`) is written as configs named it before they named the alias
+    — the bare model, its newest version (`models:/vip-rl-sac`; the crash predictor without the
+    prefix, `vip-crash-gru`). The spelling carries nothing the key needs (the version a
+    `models:/` reference resolves to is added to the key), and the old one keeps the keys of the
+    cells a store already holds, so a rerun skips them instead of adding a second run per cell."""
+    from vip.registry import parse
+
+    model = section.get("model") if isinstance(section, dict) else None
+    if not profile or not isinstance(model, str) or not model.startswith("models:/"):
+        return section
+    name, alias, _ = parse(model)
+    if alias != profile:
+        return section
+    return {**section, "model": name if role == "crash_predictor" else f"models:/{name}"}
 
 
 def baseline_key(semantic: dict) -> str:
@@ -281,6 +301,7 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
     from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 
     from vip import tracking
+    from vip.sensitivity import rule_label
 
     rc = cell.rc
     tags = {
@@ -291,6 +312,10 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
         "vip.assistant": rc.assistant["name"],
         "vip.crash_predictor": str(cell.cfg.crash_predictor.name),
         "vip.seed": str(rc.trial.seed),
+        "vip.n_trials": str(rc.trial.n_trials),
+        "vip.rule": rule_label(rc.trial.follow, rc.trial.reaction_delay_s, rc.trial.ref_frame_rate_hz,
+                               rc.trial.acceptance_prob),
+        "vip.profile": str(cell.container.get("profile", "")),
         "vip.git_commit": tracking.git_commit(),
         "vip.sweep_id": os.environ.get(tracking.SWEEP_ENV, ""),
         tracking.OWNER_TAG: tracking.owner(),
@@ -356,7 +381,8 @@ class ModelCheck:
         for s in sections:
             model = s.get("model")
             if s.get("_target_") and isinstance(model, str) and model:
-                self.refs.setdefault(model, s.get("train_command") or _train_hint(s["_target_"], model))
+                self.refs.setdefault(model, _with_profile(s.get("train_command") or _train_hint(s["_target_"], model),
+                                                          model))
         return rc
 
     def check(self) -> None:
@@ -371,6 +397,17 @@ class ModelCheck:
                 registry.check(model, hint)
         except (registry.ModelNotRegistered, registry.RegistryUnavailable, tracking.StoreUnreachable) as e:
             fail("vip.run", str(e))
+
+
+def _with_profile(command: str | None, model: str) -> str | None:
+    """A `vip.train` command for a model named by a profile's alias, with that profile."""
+    from vip.registry import parse
+
+    alias = parse(model)[1]
+    if command and command.startswith("python -m vip.train") and alias in ("quick", "paper") \
+            and "profile=" not in command:
+        return f"{command} profile={alias}"
+    return command
 
 
 def _train_hint(target: str, model: str) -> str | None:

@@ -78,6 +78,19 @@ def check_reachable(tracking: Mapping, timeout_s: float = 10.0) -> None:
 
 
 EXPERIMENT_KIND = "mlflow.experimentKind"  # MLflow 3's experiment-kind tag
+# The kind tells MLflow 3's UI to open an experiment on its runs table, not on its GenAI trace pages.
+KIND_VALUE = "custom_model_development"
+DEFAULT_EXPERIMENT_ID = "0"  # the "Default" experiment MLflow creates with a store
+
+
+def _tag_kind(client: MlflowClient, exp) -> None:
+    """Give an experiment created without the kind tag (MLflow's Default, or one created by an
+    earlier version of vip or by hand) the tag, so the UI opens it on its runs table too."""
+    if exp is not None and exp.lifecycle_stage == "active" and EXPERIMENT_KIND not in (exp.tags or {}):
+        try:
+            client.set_experiment_tag(exp.experiment_id, EXPERIMENT_KIND, KIND_VALUE)
+        except mlflow.exceptions.MlflowException:  # a read-only store or a race: the UI only asks once
+            pass
 
 
 def prepare_store(tracking: Mapping) -> str:
@@ -95,6 +108,7 @@ def prepare_store(tracking: Mapping) -> str:
     client = MlflowClient()
     exp = client.get_experiment_by_name(name)
     if exp is not None:
+        _tag_kind(client, exp)
         return exp.experiment_id
     root = tracking.get("artifact_root")
     location = None
@@ -102,10 +116,14 @@ def prepare_store(tracking: Mapping) -> str:
         root_path = Path(str(root))
         location = str(root_path) if "://" in str(root) else (root_path.resolve() / name).as_uri()
     try:
-        # The kind tells MLflow 3's UI to open on the runs table, not on its GenAI trace pages.
-        return client.create_experiment(name, artifact_location=location, tags={EXPERIMENT_KIND: "custom_model_development"})
+        exp_id = client.create_experiment(name, artifact_location=location, tags={EXPERIMENT_KIND: KIND_VALUE})
     except mlflow.exceptions.MlflowException:
         return client.get_experiment_by_name(name).experiment_id  # created meanwhile
+    try:
+        _tag_kind(client, client.get_experiment(DEFAULT_EXPERIMENT_ID))
+    except mlflow.exceptions.MlflowException:  # a store without the Default experiment
+        pass
+    return exp_id
 
 
 def flatten(d: Mapping, prefix: str = "") -> dict[str, str]:
@@ -203,16 +221,17 @@ def end_interrupted(experiment_id: str) -> list[str]:
             client.set_tag(r.info.run_id, "vip.error", INTERRUPTED)
             client.set_terminated(r.info.run_id, "KILLED")
             seed = f" seed={tags['vip.seed']}" if "vip.seed" in tags else ""
+            seed = "" if seed and r.info.run_name.endswith(seed) else seed  # a training run names its seed
             ended.append(f"{r.info.run_name}{seed} ({r.info.run_id})")
     if ended:
         print(f"[vip] {len(ended)} interrupted runs (their processes are gone) ended as KILLED: {', '.join(ended)}")
     return ended
 
 
-def finished_run_with_key(experiment_id: str, key: str):
-    """The newest FINISHED run with this resume key, or None."""
+def finished_run_with_key(experiment_id: str | list[str], key: str):
+    """The newest FINISHED run with this resume key in the experiment (or experiments), or None."""
     runs = MlflowClient().search_runs(
-        [experiment_id],
+        [experiment_id] if isinstance(experiment_id, str) else list(experiment_id),
         filter_string=f"tags.`vip.resume_key` = '{key}' and attributes.status = 'FINISHED'",
         max_results=1,
         order_by=["attributes.start_time DESC"],
@@ -271,3 +290,71 @@ class SweepTracking(Callback):
             client.set_terminated(run_id, "FINISHED")
             LAST_SWEEP.clear()
             LAST_SWEEP.update(parent_run_id=run_id, counts=counts)
+
+
+# ---------------------------------------------------------------------------------------------
+# The MLflow UI: a link to a comparison (`python -m vip.tracking ui-url`, printed by `make ui`)
+
+UI_EXPERIMENT = "digital_twins"  # the grid's experiment (conf/experiment/digital_twins.yaml)
+UI_PILOT = "good_mars"
+UI_METRIC = "diff_crashes"       # an assisted cell's crashes minus its solo baseline's (vip.baseline)
+
+
+def ui_url(experiment_id: str, pilot: str | None = None, base: str = "http://127.0.0.1:5000",
+           metric: str = UI_METRIC) -> str:
+    """The MLflow UI's runs table of an experiment filtered to one pilot's cells (sweep parents
+    left out) and sorted by `metric`, lowest first: the assistants that remove the most crashes on
+    top (the solo cell, which has no difference, last). The query parameters are those the UI
+    itself writes into its address when one filters and sorts the table."""
+    from urllib.parse import quote, urlencode
+
+    where = "tags.`vip.kind` = 'cell'" + (f" and tags.`vip.pilot` = '{pilot}'" if pilot else "")
+    query = urlencode({"searchFilter": where, "orderByKey": f"metrics.`{metric}`", "orderByAsc": "true"},
+                      quote_via=quote)
+    return f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs?{query}"
+
+
+def ui_links(uri: str, experiment: str = UI_EXPERIMENT, pilot: str | None = None,
+             base: str = "http://127.0.0.1:5000") -> list[str]:
+    """Lines naming the UI and a link to `pilot`'s cells of `experiment` by crash difference (the
+    experiment id read from the store; without `pilot`, `UI_PILOT` or else any pilot it holds).
+    Experiments of an older store that lack the kind tag get it, so the UI opens their runs table."""
+    uri = absolute_uri(uri)
+    if uri.startswith("sqlite:///") and not Path(uri[len("sqlite:///"):]).exists():
+        return [f"MLflow UI: {base} (the store {uri} is empty: run something first, e.g. make smoke)"]
+    mlflow.set_tracking_uri(uri)
+    client = MlflowClient()
+    for e in client.search_experiments():
+        _tag_kind(client, e)
+    exp = client.get_experiment_by_name(experiment)
+    lines = [f"MLflow UI: {base}"]
+    if exp is None:
+        return lines + [f"  (no experiment '{experiment}' in the store yet: make grid fills it)"]
+    if pilot is None:
+        cells = "tags.`vip.kind` = 'cell'"
+        found = (client.search_runs([exp.experiment_id], f"{cells} and tags.`vip.pilot` = '{UI_PILOT}'", max_results=1)
+                 or client.search_runs([exp.experiment_id], cells, max_results=1))
+        pilot = found[0].data.tags.get("vip.pilot") if found else UI_PILOT
+    return lines + [f"  {experiment}, pilot {pilot}, assistants by crash difference (assisted − solo, lowest first):",
+                    f"  {ui_url(exp.experiment_id, pilot, base)}"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m vip.tracking",
+                                description="Links into the MLflow UI for a store (make ui prints them).")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    u = sub.add_parser("ui-url", help="print the UI's address and a link to one pilot's grid cells sorted by "
+                                      f"crash difference ({UI_METRIC})")
+    u.add_argument("--uri", default="sqlite:///outputs/mlflow.db", help="tracking store (default %(default)s)")
+    u.add_argument("--experiment", default=UI_EXPERIMENT, help="experiment (default %(default)s)")
+    u.add_argument("--pilot", default=None, help=f"pilot (default {UI_PILOT}, else any pilot of the experiment)")
+    u.add_argument("--base", default="http://127.0.0.1:5000", help="the UI's address (default %(default)s)")
+    a = p.parse_args(argv)
+    print("\n".join(ui_links(a.uri, a.experiment, a.pilot, a.base)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,7 +1,11 @@
 """Train one model and register it: `python -m vip.train model=<kind>/<name> [profile=...]`.
 
 Each model config names its `trainer` (a callable `trainer(cfg) -> dict`), which runs inside an
-active MLflow run opened here, logs its curves and metrics, logs the model and registers it.
+active MLflow run opened here, logs its curves and metrics, logs the model and registers it, with
+the alias `<profile>` on the new version (configs name models as `models:/<name>@<profile>`).
+Training runs go to the MLflow experiment `training` (conf/train.yaml), each named by the model
+it registers (`vip-dl-lstm-good-w0.2-mars`, `vip-rl-sac`, `vip-crash-gru`; ` seed=<n>` for a
+seed other than 0).
 """
 from __future__ import annotations
 
@@ -18,6 +22,9 @@ from vip.models import store
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 PROFILES = ("quick", "paper")
+# Where training runs went before they had an experiment of their own: a store written then
+# still counts them as trained (their resume keys are looked up there too).
+LEGACY_EXPERIMENT = "vip"
 
 
 def validate_train(cfg: DictConfig):
@@ -46,6 +53,21 @@ def data_fingerprint(data: dict) -> dict:
     return out
 
 
+def registered_name(c: dict, trainer) -> str:
+    """The registry name the run's model gets: the trainer module's `registered_name_for(config)`
+    (the DL zoo derives it from architecture, data and window), else `model.registered_name`."""
+    derive = getattr(sys.modules[trainer.__module__], "registered_name_for", None)
+    return str(derive(c) if callable(derive) else c["model"].get("registered_name") or c["model"]["name"])
+
+
+def lookup_experiments(exp_id: str) -> list[str]:
+    """The experiment ids a resume key is looked up in: the run's own and `LEGACY_EXPERIMENT`."""
+    from mlflow.tracking import MlflowClient
+
+    legacy = MlflowClient().get_experiment_by_name(LEGACY_EXPERIMENT)
+    return [exp_id] + ([legacy.experiment_id] if legacy is not None and legacy.experiment_id != exp_id else [])
+
+
 def train(cfg: DictConfig) -> dict:
     import mlflow
 
@@ -59,16 +81,23 @@ def train(cfg: DictConfig) -> dict:
     key = tracking.resume_key({**{k: c.get(k) for k in ("model", "data", "physics", "profile", "seed")},
                                "data_files": data_fingerprint(c.get("data") or {}), "model_format": store.FORMAT})
     name = c["model"]["name"]
+    registered = registered_name(c, trainer)
+    seed = int(c.get("seed", 0))
     if not c.get("force", False):
-        done = tracking.finished_run_with_key(exp_id, key)
+        done = tracking.finished_run_with_key(lookup_experiments(exp_id), key)
         if done is not None:
+            from vip.registry import alias_run_versions
+
+            # a version registered before the DL trainer set the profile's alias gets it now
+            alias_run_versions(done.info.run_id, c["profile"])
             print(f"[vip] train/{name}: already trained with this config (run {done.info.run_id}); "
                   "skipped (force=true retrains)")
             return {"skipped": done.info.run_id}
     mlflow.end_run()
-    with mlflow.start_run(experiment_id=exp_id, run_name=f"train/{name}",
+    with mlflow.start_run(experiment_id=exp_id, run_name=registered + (f" seed={seed}" if seed else ""),
                           parent_run_id=parent, nested=parent is not None,
-                          tags={"vip.kind": "train", "vip.model": name, "vip.resume_key": key,
+                          tags={"vip.kind": "train", "vip.model": name, "vip.registered_name": registered,
+                                "vip.seed": str(seed), "vip.resume_key": key,
                                 "vip.profile": c["profile"], "vip.git_commit": tracking.git_commit(),
                                 tracking.OWNER_TAG: tracking.owner()}) as run:
         mlflow.log_params(tracking.flatten(c))

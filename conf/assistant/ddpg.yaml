@@ -1,8 +1,9 @@
-# DDPG assistant: the model `python -m vip.train model=rl/ddpg` registers (newest version; pin one
-# with assistant.model=models:/vip-rl-ddpg@paper or .../vip-rl-ddpg/3). Acts at 50 Hz with its
-# deterministic action on [cos θ, sin θ, ω]. Its hyper-parameters live in conf/model/rl/ddpg.yaml.
+# DDPG assistant: the model `python -m vip.train model=rl/ddpg` registers (the version its training
+# profile's alias points at, @quick or @paper by `profile`; pin one with
+# assistant.model=models:/vip-rl-ddpg/3). Acts at 50 Hz with its deterministic action on [cos θ, sin
+# θ, ω]. Its hyper-parameters live in conf/model/rl/ddpg.yaml.
 name: ddpg
 _target_: vip.policies.rl.registered
-model: models:/vip-rl-ddpg
+model: models:/vip-rl-ddpg@${profile}
 train_command: python -m vip.train model=rl/ddpg   # named in the error when the model is missing
 sample_rate_hz: 50.0

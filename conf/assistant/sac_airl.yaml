@@ -1,8 +1,10 @@
-# SAC-AIRL assistant (imitation AIRL on the Good experts): the model `python -m vip.train model=rl/sac_airl` registers
-# (newest version; pin one with assistant.model=models:/vip-rl-sac_airl@paper or .../vip-rl-sac_airl/3). Acts at 50 Hz with its
-# deterministic action on [cos θ, sin θ, ω]. Its hyper-parameters live in conf/model/rl/sac_airl.yaml.
+# SAC-AIRL assistant (imitation AIRL on the Good experts): the model `python -m vip.train
+# model=rl/sac_airl` registers (the version its training profile's alias points at, @quick or @paper
+# by `profile`; pin one with assistant.model=models:/vip-rl-sac_airl/3). Acts at 50 Hz with its
+# deterministic action on [cos θ, sin θ, ω]. Its hyper-parameters live in
+# conf/model/rl/sac_airl.yaml.
 name: sac_airl
 _target_: vip.policies.rl.registered
-model: models:/vip-rl-sac_airl
+model: models:/vip-rl-sac_airl@${profile}
 train_command: python -m vip.train model=rl/sac_airl   # named in the error when the model is missing
 sample_rate_hz: 50.0

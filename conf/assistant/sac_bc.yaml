@@ -1,8 +1,9 @@
-# SAC-BC assistant (behaviour cloning of the Good experts): the model `python -m vip.train model=rl/sac_bc` registers
-# (newest version; pin one with assistant.model=models:/vip-rl-sac_bc@paper or .../vip-rl-sac_bc/3). Acts at 50 Hz with its
+# SAC-BC assistant (behaviour cloning of the Good experts): the model `python -m vip.train
+# model=rl/sac_bc` registers (the version its training profile's alias points at, @quick or @paper
+# by `profile`; pin one with assistant.model=models:/vip-rl-sac_bc/3). Acts at 50 Hz with its
 # deterministic action on [cos θ, sin θ, ω]. Its hyper-parameters live in conf/model/rl/sac_bc.yaml.
 name: sac_bc
 _target_: vip.policies.rl.registered
-model: models:/vip-rl-sac_bc
+model: models:/vip-rl-sac_bc@${profile}
 train_command: python -m vip.train model=rl/sac_bc   # named in the error when the model is missing
 sample_rate_hz: 50.0

@@ -3,7 +3,7 @@
 # Train it first: python -m vip.train model=crash/gru profile=paper   (or profile=quick)
 name: gru
 _target_: vip.policies.crash.gru_crash_predictor
-model: vip-crash-gru            # newest version; models:/vip-crash-gru@paper pins the paper-profile model
+model: models:/vip-crash-gru@${profile}   # the run's training profile's version (profile=paper: @paper)
 threshold: 0.8                  # strict >
 safe_deg: 12.0
 danger_deg: 15.0

@@ -16,9 +16,11 @@ display:                       # overrides play.display
 
 # The five assistants of the paper's Table 2 (REF's name_mappings.json A–E). `kind` says how
 # vip.finetune updates it: rl (BC of the actor), sac_airl (more AIRL rounds), dl (fine-tuning), pd.
-# The fine-tuned version is the same registered model with alias `hitl`. RL models are named by
-# their training profile's alias (@quick / @paper); DL models by their bare name (newest version),
-# which vip.finetune pins with alias `original` before it registers the `hitl` version.
+# The fine-tuned version is the same registered model with alias `hitl`. Trained models are named
+# by their training profile's alias (@quick here; the paper profile's models with e.g.
+# study.assistants.A.policy.model=models:/vip-rl-sac@paper), which the `hitl` version never takes.
+# (A bare name, the newest version, still works: vip.finetune then pins it with alias `original`.)
+# Runs (play.mlflow=true, vip.finetune) go to the MLflow experiment named after the study.
 # The paper gated the cues with the crash predictor: add `crash_predictor=gru` to the command
 # (needs `python -m vip.train model=crash/gru`); without it cues follow the angle gate |θ| > 12°.
 assistants:
@@ -37,11 +39,11 @@ assistants:
   D:
     label: MLP-GMB-0
     kind: dl
-    policy: {name: mlp_gmb_0, _target_: vip.policies.dl.dl_policy, model: "models:/vip-dl-mlp-good_med_bad-w0-mars"}
+    policy: {name: mlp_gmb_0, _target_: vip.policies.dl.dl_policy, model: "models:/vip-dl-mlp-good_med_bad-w0-mars@quick"}
   E:
     label: LSTM-G-0.2
     kind: dl
-    policy: {name: lstm_g_02, _target_: vip.policies.dl.dl_policy, model: "models:/vip-dl-lstm-good-w0.2-mars"}
+    policy: {name: lstm_g_02, _target_: vip.policies.dl.dl_policy, model: "models:/vip-dl-lstm-good-w0.2-mars@quick"}
 
 # Participant → assistants. Session 1 in groups of four per model (the paper); session 2 the next
 # model in the cycle A→B→C→D→E→A, so nobody meets the same model twice (REF gave four people DDPG

@@ -194,9 +194,10 @@ def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = 
 def _log_mlflow(uri: str, seed: int, table: pd.DataFrame, result: dict, files) -> None:
     import mlflow
 
-    mlflow.set_tracking_uri(uri)
-    mlflow.set_experiment("population")
-    with mlflow.start_run(run_name=f"population_seed{seed}"):
+    from vip import tracking
+
+    exp_id = tracking.prepare_store({"uri": uri, "experiment": "population"})  # tagged for the UI like the others
+    with mlflow.start_run(experiment_id=exp_id, run_name=f"population_seed{seed}"):
         mlflow.log_param("seed", seed)
         for g, row in table.iterrows():
             mlflow.log_metrics({f"{g}.{k}": float(v) for k, v in row.items()})

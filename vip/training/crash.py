@@ -321,7 +321,7 @@ def trainer(cfg) -> dict:
     """Train → evaluate on held-out people → log to the active MLflow run → register."""
     import mlflow
 
-    from vip.registry import log_torch, set_alias
+    from vip.registry import describe_version, log_torch, set_alias
 
     m = _get(cfg, "model")
     profile = str(_get(cfg, "profile", "quick"))
@@ -386,6 +386,18 @@ def trainer(cfg) -> dict:
         (out / "split.json").write_text(json.dumps(roles, indent=2, sort_keys=True))
         mlflow.log_artifacts(str(out), artifact_path="evaluation")
     mv = log_torch(model, m["registered_name"])
+    command = f"python -m vip.train model=crash/gru profile={profile}"
+    describe_version(
+        m["registered_name"], mv.version,
+        {"window_s": spec.window_s, "horizon_s": spec.horizon_s, "sample_rate_hz": spec.sample_rate_hz,
+         "threshold": m["threshold"], "seed": seed, "profile": profile, "test_roc_auc": f"{metrics['roc_auc']:.4f}",
+         "test_fpr_at_threshold": f"{metrics['fpr_at_threshold']:.4f}", "train_command": command},
+        f"Crash predictor (stacked GRU, Wang et al. 2022): P(crash within {spec.horizon_s:g} s) from "
+        f"[ω, θ, d, destabilizing] over the last {spec.window_s:g} s at {spec.sample_rate_hz:g} Hz; gates the "
+        f"assistants' cues. Held-out people: ROC-AUC {metrics['roc_auc']:.3f}, false-positive rate "
+        f"{metrics['fpr_at_threshold']:.3f} at p > {m['threshold']:g}. Profile {profile}, seed {seed}. "
+        f"Train: {command}",
+        model_description="crash predictor gating the assistants' cues; trained by: python -m vip.train model=crash/gru")
     set_alias(m["registered_name"], profile, mv.version)
     metrics["model_version"] = int(mv.version)
     print(f"[crash_gru] held-out AUC {metrics['roc_auc']:.4f}; precision@recall "

@@ -21,7 +21,9 @@ What happens (why in brackets):
 4. Test MAE / RMSE (deflection units) on held-out trials are logged; the module is logged as
    architecture + weights (`vip.registry.log_torch`, no pickle) and registered as
    `registered_name(model)`, e.g.
-   `vip-dl-lstm-good-w0.2-mars`, `vip-dl-gru-med-w0.3f0.1-mars`, `vip-dl-mlp-good_med_bad-w0-mars`.
+   `vip-dl-lstm-good-w0.2-mars`, `vip-dl-gru-med-w0.3f0.1-mars`, `vip-dl-mlp-good_med_bad-w0-mars`;
+   the version is tagged (architecture, window, data, seed, profile, test errors, train command)
+   and described, then gets the alias `<profile>` (configs name it `models:/<name>@quick`).
 
 Everything random (weight init, dropout, epoch draws) is seeded from the run's `seed`.
 """
@@ -199,6 +201,28 @@ def fit(module, splits: dict, budget: dict, lr: float, seed: int, min_delta: flo
     return {"best_epoch": best["epoch"], "epochs_run": epochs_run, "val_mae": best["val_mae"]}
 
 
+def registered_name_for(c: dict) -> str:
+    """The registry name a config's model gets (vip.train names the training run after it)."""
+    m = c["model"]
+    return registered_name(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m.get("variant", ""))
+
+
+SUBSET_WORDS = {"good": "Good", "med": "Medium", "bad": "Bad", "good_med": "Good+Medium",
+                "good_med_bad": "Good+Medium+Bad"}
+
+
+def version_description(m: dict, described: dict, seed: int, profile: str, test_mae: float, test_rmse: float,
+                        cmd: str) -> str:
+    """One paragraph on what a registered zoo version is (the registry's version page shows it)."""
+    window = f"{fmt_seconds(described['window_s'])}-s window" if float(described["window_s"]) > 0 else "current sample only"
+    ahead = f", predicting {fmt_seconds(described['future_s'])} s ahead" if float(described["future_s"]) > 0 else ""
+    return (f"{str(m['arch']).upper()} network on {str(m['source']).upper()} "
+            f"{SUBSET_WORDS.get(m['subset'], m['subset'])} human data ({window}{ahead}, "
+            f"{float(described['sample_rate_hz']):g} Hz, {described['head']} head): predicts the deflection a person of "
+            f"that data makes next; a digital twin or a DL assistant. Test MAE {test_mae:.4f}, RMSE {test_rmse:.4f} "
+            f"(held-out trials). Profile {profile}, seed {seed}. Train: {cmd}")
+
+
 def build_module(m: dict, rate_hz: float):
     from vip.models.recurrent import build
 
@@ -237,7 +261,6 @@ def trainer(cfg) -> dict:
     """vip.train entry: data → windows → fit → test → log + register. Returns the test metrics."""
     import mlflow
     import torch
-    from mlflow.tracking import MlflowClient
 
     from vip import registry
     from vip.training import dl_dataset as dd
@@ -246,7 +269,7 @@ def trainer(cfg) -> dict:
     c = to_container(cfg)
     m, seed, profile = c["model"], int(c.get("seed", 0)), c["profile"]
     budget = m["budget"][profile]
-    name = registered_name(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m.get("variant", ""))
+    name = registered_name_for(c)
     cmd = train_command(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m.get("variant", ""))
     t0 = time.perf_counter()
     frame = load_source(c["data"], m["source"])
@@ -287,11 +310,14 @@ def trainer(cfg) -> dict:
                "epochs_run": result["epochs_run"], "time_data_s": t_data, "time_fit_s": t_fit}
     mlflow.log_metrics(metrics)
     mv = registry.log_torch(module, name)
-    client = MlflowClient()
-    for k, v in {**module.describe(), "seed": seed, "profile": profile, "test_mae": f"{test_mae:.5f}",
-                 "test_rmse": f"{test_rmse:.5f}", "train_command": cmd}.items():
-        client.set_model_version_tag(name, mv.version, k, str(v))
-    print(f"[vip] {name} v{mv.version}: test MAE {test_mae:.4f} RMSE {test_rmse:.4f} "
+    described = module.describe()
+    registry.describe_version(
+        name, mv.version, {**described, "seed": seed, "profile": profile, "test_mae": f"{test_mae:.5f}",
+                           "test_rmse": f"{test_rmse:.5f}", "train_command": cmd},
+        version_description(m, described, seed, profile, test_mae, test_rmse, cmd),
+        model_description=f"DL zoo network ({m['arch']}, {m['source']} {m['subset']} data); trained by: {cmd}")
+    registry.set_alias(name, profile, mv.version)
+    print(f"[vip] {name} v{mv.version} @{profile}: test MAE {test_mae:.4f} RMSE {test_rmse:.4f} "
           f"(hold-last MAE {metrics['test_mae_hold_last']:.4f}); {result['epochs_run']} epochs, "
           f"fit {t_fit:.1f} s, pid {os.getpid()}")
     return {"registered_name": name, "version": str(mv.version), **metrics}

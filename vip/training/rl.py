@@ -454,9 +454,37 @@ def fit(cfg):
     mlflow.log_metrics({k: v for k, v in figures.items() if math.isfinite(v)})
     from vip import registry
 
-    mv = registry.log_sb3(model, m, c["profile"], tags={SOLO_CHECK_TAG: verdict})
+    tags, description = version_tags(m, c["profile"], seed, figures, verdict, line)
+    mv = registry.log_sb3(model, m, c["profile"], tags=tags, description=description,
+                          model_description=f"{LABELS[m['algo']]} assistant; trained by: python -m vip.train "
+                                            f"model=rl/{m['name']}")
     figures["registered_version"] = float(mv.version)
     return model, figures
+
+
+LABELS = {"sac": "SAC", "ddpg": "DDPG", "sac_bc": "SAC-BC (behaviour cloning of the Good people)",
+          "ddpg_bc": "DDPG-BC (behaviour cloning of the Good people)",
+          "sac_airl": "SAC-AIRL (adversarial inverse RL on the Good people's balancing)"}
+
+
+def version_tags(m: Mapping, profile: str, seed: int, figures: Mapping, verdict: str,
+                 line: str) -> tuple[dict[str, str], str]:
+    """(tags, description) of a registered RL version, as the DL zoo's versions have them: what
+    it is, its budget, seed and profile, its solo flight and the command that trains it."""
+    budget = m["budget"][profile]
+    command = f"python -m vip.train model=rl/{m['name']} profile={profile}"
+    rate = 1.0 / float((m["env"].get("kwargs") or {}).get("control_dt_s", 0.02))
+    tags = {SOLO_CHECK_TAG: verdict, f"{SOLO_CHECK_TAG}_detail": line, "algo": m["algo"],
+            "sb3_algo": ALGOS[m["algo"]], "sample_rate_hz": f"{rate:g}", "seed": str(seed), "profile": profile,
+            **{k: str(budget[k]) for k in BUDGET_KEYS[m["algo"]]},
+            "solo_crashes": f"{figures['solo_crashes']:g}",
+            "solo_mean_abs_theta_deg": f"{figures['solo_mean_abs_theta_deg']:.2f}", "train_command": command}
+    spent = ", ".join(f"{budget[k]} {k}" for k in BUDGET_KEYS[m["algo"]])
+    description = (f"{LABELS[m['algo']]} assistant (stable-baselines3 {ALGOS[m['algo']].upper()}, {rate:g} Hz, "
+                   f"deterministic action on [cos θ, sin θ, ω]), trained on {m['env'].get('id', 'vip/Balance-v0')} for {spent}. "
+                   f"Alone in the engine ({m['evaluate']['n_trials']} × {m['evaluate']['duration_s']:g} s): "
+                   f"{line}. Profile {profile}, seed {seed}. Train: {command}")
+    return tags, description
 
 
 def train(cfg) -> dict[str, float]:
