@@ -20,7 +20,7 @@ value `vip.select_pilots` stored on the twin's registry version (tag `spread`), 
 
 Config (`conf/pilot/*_mars.yaml`, `conf/assistant/*.yaml`):
     _target_: vip.policies.dl.dl_policy
-    model: models:/vip-dl-lstm-good-w0.2-mars        # or models:/<name>@<alias>, models:/<name>/<version>
+    model: models:/vip-dl-lstm-good-w0.2-mars@${profile}   # the training profile's version; or models:/<name>/<version>
 A model that is not registered fails at once (`vip.registry.ModelNotRegistered`) with the
 command that trains it.
 """
