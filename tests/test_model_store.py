@@ -301,3 +301,37 @@ print(json.dumps({{"engine": a.tolist(), "pyfunc": b.tolist(), "class": type(net
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert out["class"] == "RecurrentRegressor"
     assert out["engine"] == expected.tolist() and out["pyfunc"] == expected.tolist()
+
+
+def test_a_cell_flies_the_versions_its_profiles_alias_names(tmp_path):
+    """The configs name trained models `models:/<name>@${profile}`: a cell with a DL and an RL
+    assistant and the crash predictor loads the aliased versions (not the newest), through the
+    same loaders the grid uses, and tags each cell with the version it flew."""
+    previous = mlflow.get_tracking_uri(), mlflow.get_registry_uri()
+    uri = f"sqlite:///{tmp_path}/outputs/mlflow.db"
+    try:
+        exp = tracking.prepare_store({"uri": uri, "artifact_root": str(tmp_path / "outputs" / "mlartifacts"),
+                                      "experiment": "training"})
+        nets = networks()
+        with mlflow.start_run(experiment_id=exp):
+            for name in ("vip-dl-mlp-good-w0-mars", "vip-crash-gru"):
+                aliased = registry.log_torch(nets[name], name)
+                registry.set_alias(name, "quick", aliased.version)
+                registry.log_torch(nets[name], name)                      # newer, not aliased
+            sac = registry.log_sb3(sb3_model("sac"), {"algo": "sac", "registered_name": "vip-rl-sac"}, "quick")
+        r = subprocess.run([sys.executable, "-m", "vip.run", "pilot=pd", "assistants=[mlp_g_0,sac]",
+                            "crash_predictor=gru", "trial.n_trials=1", "trial.duration_s=1"],
+                           cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, r.stderr[-3000:]
+        cells = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
+        assert set(cells["status"]) == {"FINISHED"}
+        flown = {row["tags.mlflow.runName"]: (row["tags.vip.assistant_model"], row["tags.vip.crash_predictor_model"])
+                 for _, row in cells.iterrows()}
+        assert flown == {"pd/mlp_g_0": ("vip-dl-mlp-good-w0-mars/1", "vip-crash-gru/1"),
+                         "pd/sac": (f"vip-rl-sac/{sac.version}", "vip-crash-gru/1")}
+        assert set(cells["params.assistant.model"]) == {"models:/vip-dl-mlp-good-w0-mars@quick",
+                                                        "models:/vip-rl-sac@quick"}
+        assert set(cells["params.crash_predictor.model"]) == {"models:/vip-crash-gru@quick"}
+    finally:
+        mlflow.set_tracking_uri(previous[0])
+        mlflow.set_registry_uri(previous[1])

@@ -12,6 +12,7 @@ what they run, not run from inside the suite.
 """
 from __future__ import annotations
 
+import json
 import os
 import re
 import shlex
@@ -31,8 +32,9 @@ HEADLESS_PLAY = ["headless=true", "clock=fake", "prompts=false", "duration_s=1",
 # A simulated person plays the study's sessions (a keyboard nobody presses would never balance)
 STUDY_PLAY = ["headless=true", "clock=fake", "prompts=false", "study.trial_duration_s=1", "study.trials_per_task=1",
               "input.device=policy", "input.pilot={_target_:vip.policies.analytic.PDPilot}"]
-# The simulated study (analytic assistants, no training) at its smallest: 1 participant, 1-s trials
-TINY_STUDY = ["study.simulation.participants=1", "study.trial_duration_s=1", "study.trials_per_task=1",
+# The simulated study (analytic assistants, no training) at its smallest: 2 participants (each of
+# its two assistants coached in session 1), 1-s trials
+TINY_STUDY = ["study.simulation.participants=2", "study.trial_duration_s=1", "study.trials_per_task=1",
               "finetune.evaluate.n_trials=1", "finetune.evaluate.duration_s=2"]
 
 # README command → (where it runs, smoke-size additions). "fast": here; "pipeline": in the slow
@@ -84,6 +86,7 @@ HOW: dict[str, tuple[str, list[str]]] = {
     "make grid-full": ("pipeline-dry", []),
     "make sensitivity": ("pipeline-dry", []),
     "make report": ("pipeline-dry", []),
+    "make data-report": ("pipeline-dry", []),
     "make server": ("pipeline-dry", []),
     "make server-stop": ("pipeline-dry", []),
 }
@@ -92,7 +95,8 @@ HOW: dict[str, tuple[str, list[str]]] = {
 # at the paper's budgets, `make ui`/`make server` start servers (tests/test_scale_out.py runs the
 # tracking server; the UI test opens the UI), `make bench` runs benchmarks (they print, never assert);
 # `make smoke`, `make grid`, `make sensitivity`, `make pilots` and `make report` are steps that
-# `make reproduce` (or their `python -m` lines) run for real, `make grid-full` is the appendix grid.
+# `make reproduce` (or their `python -m` lines) run for real, `make grid-full` is the appendix grid,
+# `make data-report` the calibration (its report runs in tests/test_data_synthetic.py, slow).
 
 
 def readme_commands(text: str) -> list[str]:
@@ -202,3 +206,17 @@ def test_make_pipeline(tmp_path):
         assert r.returncode == 0, f"{cmd}: exit {r.returncode}\n{(r.stdout + r.stderr)[-4000:]}"
         if cmd == "make reproduce":
             assert (repo / "outputs" / "reports" / "paper_agreement.md").exists()
+            kinds = experiment_kinds(repo)  # the grid's cells in an experiment of their own, no training there
+            assert kinds["digital_twins"] == kinds["digital_twins_sensitivity"] == {"cell", "sweep"}, kinds
+            assert {"train", "select_pilots"} <= kinds["training"] and "cell" not in kinds["training"], kinds
+            assert kinds["reports"] == {"report"}, kinds
+
+
+def experiment_kinds(repo: Path) -> dict[str, set[str]]:
+    """Each experiment of a scratch repository's store that holds runs → their kinds (`vip.kind`)."""
+    script = ("import json, mlflow; c = mlflow.MlflowClient('sqlite:///outputs/mlflow.db'); print(json.dumps("
+              "{e.name: sorted({r.data.tags.get('vip.kind', '') for r in c.search_runs([e.experiment_id], "
+              "max_results=5000)}) for e in c.search_experiments()}))")
+    r = subprocess.run([sys.executable, "-c", script], cwd=repo, env=ENV, capture_output=True, text=True,
+                       check=True, timeout=300)
+    return {name: set(kinds) for name, kinds in json.loads(r.stdout.strip().splitlines()[-1]).items() if kinds}

@@ -21,7 +21,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import hydra
@@ -32,6 +32,7 @@ from vip.config import (RunConfig, build_policy, cell_overrides, group_choices, 
                         validate)
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+MODEL_ROLES = ("pilot", "assistant", "crash_predictor")  # the config sections that may name a registered model
 
 
 def semantic_config(c: dict) -> dict:
@@ -42,10 +43,10 @@ def semantic_config(c: dict) -> dict:
     Needs the cell's tracking store to be current (`tracking.prepare_store`)."""
     from vip.registry import resolved_models
 
-    s = {k: c[k] for k in ("physics", "trial", "pilot", "assistant", "crash_predictor")}
-    for role in ("pilot", "assistant", "crash_predictor"):
+    s = {k: c[k] for k in ("physics", "trial", *MODEL_ROLES)}
+    for role in MODEL_ROLES:
         s[role] = key_view(s[role], role, c.get("profile"))
-    for role, version in resolved_models({k: s[k] for k in ("pilot", "assistant", "crash_predictor")}).items():
+    for role, version in resolved_models({k: s[k] for k in MODEL_ROLES}).items():
         s[role] = {**s[role], "resolved_model": version}
     return s
 
@@ -161,18 +162,21 @@ class Cell:
     baseline: str
     name: str
     run_id: str | None = None
+    models: dict = field(default_factory=dict)  # role → the registered version its `models:/` reference names now
 
 
 def prepare_cell(cfg: DictConfig) -> Cell:
     """Validate a cell's composed config and derive its resume key, baseline key and run name."""
     from vip import tracking
+    from vip.registry import resolved_models
 
     rc = validate(cfg)
     container = to_container(cfg)  # resolved once, without the hydra node
     tracking.prepare_store(rc.tracking)  # the registry the cell's models resolve in
     semantic = semantic_config(container)
     return Cell(cfg, rc, container, key=tracking.resume_key(semantic), baseline=baseline_key(semantic),
-                name=f"{rc.pilot['name']}/{rc.assistant['name']}")
+                name=f"{rc.pilot['name']}/{rc.assistant['name']}",
+                models=resolved_models({role: container[role] for role in MODEL_ROLES}))
 
 
 def compose_group(members: dict[str, list[str]]) -> list[DictConfig]:
@@ -321,6 +325,8 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
         tracking.OWNER_TAG: tracking.owner(),
         MLFLOW_RUN_NAME: cell.name,
     }
+    for role, version in cell.models.items():  # e.g. vip.assistant_model = vip-rl-sac/3 (what @quick named)
+        tags[f"vip.{role}_model"] = version
     if group_id is not None:
         tags["vip.cell_group"] = group_id
     if parent is not None:

@@ -298,20 +298,56 @@ class SweepTracking(Callback):
 UI_EXPERIMENT = "digital_twins"  # the grid's experiment (conf/experiment/digital_twins.yaml)
 UI_PILOT = "good_mars"
 UI_METRIC = "diff_crashes"       # an assisted cell's crashes minus its solo baseline's (vip.baseline)
+# The runs table's columns in the link's view: the crash difference, its paired p, the cell's own
+# crashes, the other Table-3 differences, and the tags that tell cells of one pilot apart.
+UI_COLUMNS = ("metrics.`diff_crashes`", "metrics.`diff_p_crashes`", "metrics.`crashes`",
+              "metrics.`diff_pct_destab`", "metrics.`diff_mean_abs_theta_deg`",
+              "tags.`vip.rule`", "tags.`vip.seed`", "tags.`vip.n_trials`", "tags.`vip.crash_predictor`")
+# MLflow 3.18's UI keeps a workflow switch (GenAI | Model training) in the browser and shows an
+# experiment as the switch says; the link sets it, as the switch itself does, to model training.
+UI_WORKFLOW = "machine_learning"
+# A view the UI shares (its Share button): an experiment tag `<prefix><key>` holding the view as
+# JSON, opened by `?viewStateShareKey=<key>`.
+UI_VIEW_TAG = "mlflow.sharedViewState."
+
+
+def ui_search(pilot: str | None, metric: str = UI_METRIC) -> dict:
+    """The runs table's search of a link: one pilot's cells (the sweeps' parent runs left out),
+    `metric` lowest first — the assistants that remove the most crashes on top, the solo cell
+    (which has no difference) last. Keys as the UI writes them into its address."""
+    where = "tags.`vip.kind` = 'cell'" + (f" and tags.`vip.pilot` = '{pilot}'" if pilot else "")
+    return {"searchFilter": where, "orderByKey": f"metrics.`{metric}`", "orderByAsc": True}
+
+
+def _runs_page(base: str, experiment_id: str, params: Mapping) -> str:
+    from urllib.parse import quote, urlencode
+
+    query = urlencode({k: str(v).lower() if isinstance(v, bool) else v for k, v in params.items()},
+                      quote_via=quote)
+    return f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs?{query}"
 
 
 def ui_url(experiment_id: str, pilot: str | None = None, base: str = "http://127.0.0.1:5000",
            metric: str = UI_METRIC) -> str:
-    """The MLflow UI's runs table of an experiment filtered to one pilot's cells (sweep parents
-    left out) and sorted by `metric`, lowest first: the assistants that remove the most crashes on
-    top (the solo cell, which has no difference, last). The query parameters are those the UI
-    itself writes into its address when one filters and sorts the table."""
-    from urllib.parse import quote, urlencode
+    """The runs table of an experiment, searched as `ui_search` says, all in the address (the
+    table's default columns): a link that needs nothing written to the store."""
+    return _runs_page(base, experiment_id, {**ui_search(pilot, metric), "workflowType": UI_WORKFLOW})
 
-    where = "tags.`vip.kind` = 'cell'" + (f" and tags.`vip.pilot` = '{pilot}'" if pilot else "")
-    query = urlencode({"searchFilter": where, "orderByKey": f"metrics.`{metric}`", "orderByAsc": "true"},
-                      quote_via=quote)
-    return f"{base.rstrip('/')}/#/experiments/{experiment_id}/runs?{query}"
+
+def ui_view_url(client: MlflowClient, experiment_id: str, pilot: str | None = None,
+                base: str = "http://127.0.0.1:5000", metric: str = UI_METRIC) -> str:
+    """Like `ui_url`, with the crash differences and the cells' tags as columns (`UI_COLUMNS`):
+    the view is stored as a shared view of the experiment (a tag named by a hash of the view, so
+    asking twice writes one tag) and the link opens it. A store that takes no tag gets `ui_url`."""
+    view = {**ui_search(pilot, metric), "selectedColumns": list(UI_COLUMNS)}
+    text = json.dumps(view, sort_keys=True)
+    key = "vip-" + hashlib.sha256(text.encode()).hexdigest()[:12]
+    try:
+        if client.get_experiment(experiment_id).tags.get(UI_VIEW_TAG + key) != text:
+            client.set_experiment_tag(experiment_id, UI_VIEW_TAG + key, text)
+    except mlflow.exceptions.MlflowException:  # a read-only store: the address carries the search
+        return ui_url(experiment_id, pilot, base, metric)
+    return _runs_page(base, experiment_id, {"viewStateShareKey": key, "workflowType": UI_WORKFLOW})
 
 
 def ui_links(uri: str, experiment: str = UI_EXPERIMENT, pilot: str | None = None,
@@ -336,7 +372,7 @@ def ui_links(uri: str, experiment: str = UI_EXPERIMENT, pilot: str | None = None
                  or client.search_runs([exp.experiment_id], cells, max_results=1))
         pilot = found[0].data.tags.get("vip.pilot") if found else UI_PILOT
     return lines + [f"  {experiment}, pilot {pilot}, assistants by crash difference (assisted − solo, lowest first):",
-                    f"  {ui_url(exp.experiment_id, pilot, base)}"]
+                    f"  {ui_view_url(client, exp.experiment_id, pilot, base)}"]
 
 
 def main(argv: list[str] | None = None) -> int:
