@@ -253,25 +253,30 @@ def test_a_version_holding_a_pickle_is_refused_with_one_line_and_nothing_runs(ro
         registry.load_torch("vip-crash-gru-other")
 
 
-def test_vip_run_refuses_a_pickled_model_before_anything_runs(root, tmp_path):
-    """The preflight of `python -m vip.run`: exit 2 and one line naming the version and the command."""
+@pytest.fixture
+def run_store(tmp_path):
+    """A store of its own where `python -m vip.run` started in tmp_path finds it (outputs/); the
+    process's MLflow URIs are put back afterwards. Returns a function: experiment name → its id."""
     previous = mlflow.get_tracking_uri(), mlflow.get_registry_uri()
-    uri = f"sqlite:///{tmp_path}/outputs/mlflow.db"
-    try:
-        exp = tracking.prepare_store({"uri": uri, "artifact_root": str(tmp_path / "outputs" / "mlartifacts"),
-                                      "experiment": "vip"})
-        version = _old_torch_version(CrashGRU(hidden=4, dense=2), "vip-crash-gru", exp)
-        registry.set_alias("vip-crash-gru", "quick", version)  # as its trainer aliased it
-        r = subprocess.run([sys.executable, "-m", "vip.run", "pilot=pd", "assistant=pd", "crash_predictor=gru",
-                            "trial.duration_s=1"], cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
-        lines = r.stderr.strip().splitlines()
-        assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
-        assert lines[0].startswith(f"vip.run: error: models:/vip-crash-gru/{version} holds pickled code (")
-        assert lines[0].endswith("retrain with `make models` (or `python -m vip.train model=crash/gru profile=quick`)")
-        assert len(mlflow.search_runs(experiment_ids=[exp])) == 1  # the logging run; no cell ran
-    finally:
-        mlflow.set_tracking_uri(previous[0])
-        mlflow.set_registry_uri(previous[1])
+    yield lambda name: tracking.prepare_store({"uri": f"sqlite:///{tmp_path}/outputs/mlflow.db",
+                                               "artifact_root": str(tmp_path / "outputs" / "mlartifacts"),
+                                               "experiment": name})
+    mlflow.set_tracking_uri(previous[0])
+    mlflow.set_registry_uri(previous[1])
+
+
+def test_vip_run_refuses_a_pickled_model_before_anything_runs(root, tmp_path, run_store):
+    """The preflight of `python -m vip.run`: exit 2 and one line naming the version and the command."""
+    exp = run_store("vip")
+    version = _old_torch_version(CrashGRU(hidden=4, dense=2), "vip-crash-gru", exp)
+    registry.set_alias("vip-crash-gru", "quick", version)  # as its trainer aliased it
+    r = subprocess.run([sys.executable, "-m", "vip.run", "pilot=pd", "assistant=pd", "crash_predictor=gru",
+                        "trial.duration_s=1"], cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
+    assert lines[0].startswith(f"vip.run: error: models:/vip-crash-gru/{version} holds pickled code (")
+    assert lines[0].endswith("retrain with `make models` (or `python -m vip.train model=crash/gru profile=quick`)")
+    assert len(mlflow.search_runs(experiment_ids=[exp])) == 1  # the logging run; no cell ran
 
 
 def test_a_model_loads_in_a_fresh_process_from_the_store_alone(root, tmp_path):
@@ -303,35 +308,28 @@ print(json.dumps({{"engine": a.tolist(), "pyfunc": b.tolist(), "class": type(net
     assert out["engine"] == expected.tolist() and out["pyfunc"] == expected.tolist()
 
 
-def test_a_cell_flies_the_versions_its_profiles_alias_names(tmp_path):
+def test_a_cell_flies_the_versions_its_profiles_alias_names(tmp_path, run_store):
     """The configs name trained models `models:/<name>@${profile}`: a cell with a DL and an RL
     assistant and the crash predictor loads the aliased versions (not the newest), through the
     same loaders the grid uses, and tags each cell with the version it flew."""
-    previous = mlflow.get_tracking_uri(), mlflow.get_registry_uri()
-    uri = f"sqlite:///{tmp_path}/outputs/mlflow.db"
-    try:
-        exp = tracking.prepare_store({"uri": uri, "artifact_root": str(tmp_path / "outputs" / "mlartifacts"),
-                                      "experiment": "training"})
-        nets = networks()
-        with mlflow.start_run(experiment_id=exp):
-            for name in ("vip-dl-mlp-good-w0-mars", "vip-crash-gru"):
-                aliased = registry.log_torch(nets[name], name)
-                registry.set_alias(name, "quick", aliased.version)
-                registry.log_torch(nets[name], name)                      # newer, not aliased
-            sac = registry.log_sb3(sb3_model("sac"), {"algo": "sac", "registered_name": "vip-rl-sac"}, "quick")
-        r = subprocess.run([sys.executable, "-m", "vip.run", "pilot=pd", "assistants=[mlp_g_0,sac]",
-                            "crash_predictor=gru", "trial.n_trials=1", "trial.duration_s=1"],
-                           cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
-        assert r.returncode == 0, r.stderr[-3000:]
-        cells = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
-        assert set(cells["status"]) == {"FINISHED"}
-        flown = {row["tags.mlflow.runName"]: (row["tags.vip.assistant_model"], row["tags.vip.crash_predictor_model"])
-                 for _, row in cells.iterrows()}
-        assert flown == {"pd/mlp_g_0": ("vip-dl-mlp-good-w0-mars/1", "vip-crash-gru/1"),
-                         "pd/sac": (f"vip-rl-sac/{sac.version}", "vip-crash-gru/1")}
-        assert set(cells["params.assistant.model"]) == {"models:/vip-dl-mlp-good-w0-mars@quick",
-                                                        "models:/vip-rl-sac@quick"}
-        assert set(cells["params.crash_predictor.model"]) == {"models:/vip-crash-gru@quick"}
-    finally:
-        mlflow.set_tracking_uri(previous[0])
-        mlflow.set_registry_uri(previous[1])
+    exp = run_store("training")
+    nets = networks()
+    with mlflow.start_run(experiment_id=exp):
+        for name in ("vip-dl-mlp-good-w0-mars", "vip-crash-gru"):
+            aliased = registry.log_torch(nets[name], name)
+            registry.set_alias(name, "quick", aliased.version)
+            registry.log_torch(nets[name], name)                      # newer, not aliased
+        sac = registry.log_sb3(sb3_model("sac"), {"algo": "sac", "registered_name": "vip-rl-sac"}, "quick")
+    r = subprocess.run([sys.executable, "-m", "vip.run", "pilot=pd", "assistants=[mlp_g_0,sac]",
+                        "crash_predictor=gru", "trial.n_trials=1", "trial.duration_s=1"],
+                       cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    cells = mlflow.search_runs(experiment_names=["vip"], filter_string="tags.`vip.kind` = 'cell'")
+    assert set(cells["status"]) == {"FINISHED"}
+    flown = {row["tags.mlflow.runName"]: (row["tags.vip.assistant_model"], row["tags.vip.crash_predictor_model"])
+             for _, row in cells.iterrows()}
+    assert flown == {"pd/mlp_g_0": ("vip-dl-mlp-good-w0-mars/1", "vip-crash-gru/1"),
+                     "pd/sac": (f"vip-rl-sac/{sac.version}", "vip-crash-gru/1")}
+    assert set(cells["params.assistant.model"]) == {"models:/vip-dl-mlp-good-w0-mars@quick",
+                                                    "models:/vip-rl-sac@quick"}
+    assert set(cells["params.crash_predictor.model"]) == {"models:/vip-crash-gru@quick"}

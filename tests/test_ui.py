@@ -22,6 +22,7 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from vip import tracking
+from vip.server import free_port
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false"}
@@ -87,12 +88,6 @@ def store(tmp_path_factory):
                        cwd=tmp, env=ENV, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     return tmp
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _stop(proc: subprocess.Popen, timeout: float = 20.0) -> None:

@@ -99,7 +99,7 @@ def set_alias(name: str, alias: str, version: str | int) -> None:
     MlflowClient().set_registered_model_alias(name, alias, str(version))
 
 
-def describe_version(name: str, version: str | int, tags: dict, description: str,
+def describe_version(name: str, version: str | int, tags: dict, description: str = "",
                      model_description: str | None = None) -> None:
     """Tag a new version and give it a description (and the registered model one), the same way
     for every trainer: the registry's pages then say what a version is without opening its run.
@@ -107,7 +107,8 @@ def describe_version(name: str, version: str | int, tags: dict, description: str
     client = MlflowClient()
     for key, value in tags.items():
         client.set_model_version_tag(name, str(version), key, str(value))
-    client.update_model_version(name, str(version), description=description)
+    if description:
+        client.update_model_version(name, str(version), description=description)
     if model_description:
         client.update_registered_model(name, description=model_description)
 
@@ -178,11 +179,7 @@ def log_sb3(model, m, profile: str, tags: dict[str, str] | None = None, descript
         spec = store.read_sb3_spec(files)
         mv = _log(files, m["registered_name"], example, np.asarray(output, np.float64)[:, 0], SB3_REQUIREMENTS,
                   {"kind": spec["kind"], "algo": spec["algo"]})
-    if description:
-        describe_version(m["registered_name"], mv.version, tags or {}, description, model_description)
-    else:
-        for key, value in (tags or {}).items():
-            MlflowClient().set_model_version_tag(m["registered_name"], mv.version, key, value)
+    describe_version(m["registered_name"], mv.version, tags or {}, description, model_description)
     set_alias(m["registered_name"], profile, mv.version)
     return MlflowClient().get_model_version(m["registered_name"], mv.version)
 

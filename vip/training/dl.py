@@ -207,17 +207,15 @@ def registered_name_for(c: dict) -> str:
     return registered_name(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m.get("variant", ""))
 
 
-SUBSET_WORDS = {"good": "Good", "med": "Medium", "bad": "Bad", "good_med": "Good+Medium",
-                "good_med_bad": "Good+Medium+Bad"}
-
-
 def version_description(m: dict, described: dict, seed: int, profile: str, test_mae: float, test_rmse: float,
                         cmd: str) -> str:
     """One paragraph on what a registered zoo version is (the registry's version page shows it)."""
+    from vip.training.dl_dataset import SUBSETS
+
     window = f"{fmt_seconds(described['window_s'])}-s window" if float(described["window_s"]) > 0 else "current sample only"
     ahead = f", predicting {fmt_seconds(described['future_s'])} s ahead" if float(described["future_s"]) > 0 else ""
     return (f"{str(m['arch']).upper()} network on {str(m['source']).upper()} "
-            f"{SUBSET_WORDS.get(m['subset'], m['subset'])} human data ({window}{ahead}, "
+            f"{'+'.join(SUBSETS.get(m['subset'], (m['subset'],)))} human data ({window}{ahead}, "
             f"{float(described['sample_rate_hz']):g} Hz, {described['head']} head): predicts the deflection a person of "
             f"that data makes next; a digital twin or a DL assistant. Test MAE {test_mae:.4f}, RMSE {test_rmse:.4f} "
             f"(held-out trials). Profile {profile}, seed {seed}. Train: {cmd}")
