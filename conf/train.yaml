@@ -11,8 +11,11 @@ defaults:
   - override hydra/help: train          # python -m vip.train --help (conf/hydra/help/train.yaml)
 
 profile: quick                 # quick: minutes, for CI and trying things out; paper: the study's budgets
+                               # (also the alias the new version gets: models:/<name>@quick)
 seed: 0
 force: false                   # retrain even if a FINISHED run with the same config exists
+tracking:
+  experiment: training         # the MLflow experiment of every training run (vip.select_pilots' too)
 
 hydra:
   run:

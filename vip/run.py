@@ -21,7 +21,7 @@ import os
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import hydra
@@ -32,6 +32,7 @@ from vip.config import (RunConfig, build_policy, cell_overrides, group_choices, 
                         validate)
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+MODEL_ROLES = ("pilot", "assistant", "crash_predictor")  # the config sections that may name a registered model
 
 
 def semantic_config(c: dict) -> dict:
@@ -42,10 +43,30 @@ def semantic_config(c: dict) -> dict:
     Needs the cell's tracking store to be current (`tracking.prepare_store`)."""
     from vip.registry import resolved_models
 
-    s = {k: c[k] for k in ("physics", "trial", "pilot", "assistant", "crash_predictor")}
-    for role, version in resolved_models({k: s[k] for k in ("pilot", "assistant", "crash_predictor")}).items():
+    s = {k: c[k] for k in ("physics", "trial", *MODEL_ROLES)}
+    for role in MODEL_ROLES:
+        s[role] = key_view(s[role], role, c.get("profile"))
+    for role, version in resolved_models({k: s[k] for k in MODEL_ROLES}).items():
         s[role] = {**s[role], "resolved_model": version}
     return s
+
+
+def key_view(section: dict, role: str, profile: str | None) -> dict:
+    """A config section as the resume key reads it: a model named by the training profile's
+    alias (`models:/vip-rl-sac@quick`) is written as configs named it before they named the alias
+    — the bare model, its newest version (`models:/vip-rl-sac`; the crash predictor without the
+    prefix, `vip-crash-gru`). The spelling carries nothing the key needs (the version a
+    `models:/` reference resolves to is added to the key), and the old one keeps the keys of the
+    cells a store already holds, so a rerun skips them instead of adding a second run per cell."""
+    from vip.registry import parse
+
+    model = section.get("model") if isinstance(section, dict) else None
+    if not profile or not isinstance(model, str) or not model.startswith("models:/"):
+        return section
+    name, alias, _ = parse(model)
+    if alias != profile:
+        return section
+    return {**section, "model": name if role == "crash_predictor" else f"models:/{name}"}
 
 
 def baseline_key(semantic: dict) -> str:
@@ -141,18 +162,21 @@ class Cell:
     baseline: str
     name: str
     run_id: str | None = None
+    models: dict = field(default_factory=dict)  # role → the registered version its `models:/` reference names now
 
 
 def prepare_cell(cfg: DictConfig) -> Cell:
     """Validate a cell's composed config and derive its resume key, baseline key and run name."""
     from vip import tracking
+    from vip.registry import resolved_models
 
     rc = validate(cfg)
     container = to_container(cfg)  # resolved once, without the hydra node
     tracking.prepare_store(rc.tracking)  # the registry the cell's models resolve in
     semantic = semantic_config(container)
     return Cell(cfg, rc, container, key=tracking.resume_key(semantic), baseline=baseline_key(semantic),
-                name=f"{rc.pilot['name']}/{rc.assistant['name']}")
+                name=f"{rc.pilot['name']}/{rc.assistant['name']}",
+                models=resolved_models({role: container[role] for role in MODEL_ROLES}))
 
 
 def compose_group(members: dict[str, list[str]]) -> list[DictConfig]:
@@ -281,6 +305,7 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
     from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 
     from vip import tracking
+    from vip.sensitivity import rule_label
 
     rc = cell.rc
     tags = {
@@ -291,11 +316,17 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
         "vip.assistant": rc.assistant["name"],
         "vip.crash_predictor": str(cell.cfg.crash_predictor.name),
         "vip.seed": str(rc.trial.seed),
+        "vip.n_trials": str(rc.trial.n_trials),
+        "vip.rule": rule_label(rc.trial.follow, rc.trial.reaction_delay_s, rc.trial.ref_frame_rate_hz,
+                               rc.trial.acceptance_prob),
+        "vip.profile": str(cell.container.get("profile", "")),
         "vip.git_commit": tracking.git_commit(),
         "vip.sweep_id": os.environ.get(tracking.SWEEP_ENV, ""),
         tracking.OWNER_TAG: tracking.owner(),
         MLFLOW_RUN_NAME: cell.name,
     }
+    for role, version in cell.models.items():  # e.g. vip.assistant_model = vip-rl-sac/3 (what @quick named)
+        tags[f"vip.{role}_model"] = version
     if group_id is not None:
         tags["vip.cell_group"] = group_id
     if parent is not None:
@@ -356,7 +387,8 @@ class ModelCheck:
         for s in sections:
             model = s.get("model")
             if s.get("_target_") and isinstance(model, str) and model:
-                self.refs.setdefault(model, s.get("train_command") or _train_hint(s["_target_"], model))
+                self.refs.setdefault(model, _with_profile(s.get("train_command") or _train_hint(s["_target_"], model),
+                                                          model))
         return rc
 
     def check(self) -> None:
@@ -371,6 +403,17 @@ class ModelCheck:
                 registry.check(model, hint)
         except (registry.ModelNotRegistered, registry.RegistryUnavailable, tracking.StoreUnreachable) as e:
             fail("vip.run", str(e))
+
+
+def _with_profile(command: str | None, model: str) -> str | None:
+    """A `vip.train` command for a model named by a profile's alias, with that profile."""
+    from vip.registry import parse
+
+    alias = parse(model)[1]
+    if command and command.startswith("python -m vip.train") and alias in ("quick", "paper") \
+            and "profile=" not in command:
+        return f"{command} profile={alias}"
+    return command
 
 
 def _train_hint(target: str, model: str) -> str | None:

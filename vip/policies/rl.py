@@ -8,7 +8,7 @@ asked). The engine calls `act` once per 50-Hz update for the whole batch of tria
 instead of going through `model.predict` (no per-call space checks or numpy round trips).
 
 Builders for `conf/assistant/*.yaml` (`_target_` + the other keys as keyword arguments):
-    registered(model="models:/vip-rl-sac", ...)   a model registered by `python -m vip.train`
+    registered(model="models:/vip-rl-sac@quick", ...)   a model registered by `python -m vip.train`
     external(path="/path/model.zip", algo="sac")  any SB3 zip with this contract (e.g. REF's)
 A registered model that is missing fails at once with `vip.registry.ModelNotRegistered`, whose
 message names the command that trains it; one stored with pickles, with `vip.registry.PickledModel`.

@@ -11,7 +11,8 @@ template: |-
   wide and in the paper's layout, the assistants' ranking, Table 3 at n = 3 beside the full n,
   the agreement with the paper, the sensitivity experiment's table and figure, and figures
   (heatmaps, a forest plot of the crash CIs, phase plots, deflection traces, P(destab.) vs |θ|).
-  Tables as .md, .csv and .tex; figures as 200-dpi PNGs.
+  Tables as .md, .csv and .tex; figures as 200-dpi PNGs; all of them also logged to a run of the
+  MLflow experiment reports (report_experiment).
 
   Usage: python -m vip.report [group=option ...] [key=value ...]
 

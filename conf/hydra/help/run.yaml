@@ -7,7 +7,8 @@ template: |-
   ${hydra.help.header}
 
   A cell is pilot × assistant × crash predictor × trial parameters: its trials are simulated in
-  lockstep and logged as one MLflow run <pilot>/<assistant>. Every job of a command line is
+  lockstep and logged as one MLflow run <pilot>/<assistant> (in the experiment of the sweep:
+  digital_twins, digital_twins_sensitivity, smoke; else vip). Every job of a command line is
   composed and validated before anything runs; a cell already FINISHED with the same config is
   skipped (force=true runs it again).
 
@@ -33,6 +34,7 @@ template: |-
     trial.follow=ref                       how the pilot takes a cue: ref | lagged | onset, with
                                            trial.reaction_delay_s, trial.acceptance_prob
     'pilots=[a,b]' 'assistants=[c,d]'      a cell group: every pilot × assistant in one engine call
+    profile=quick                          the trained models' alias: models:/<name>@quick | @paper
     force=true                             rerun cells already FINISHED with the same config
     hydra.launcher.n_jobs=2                worker processes of a sweep
 

@@ -6,9 +6,11 @@ footer: "The composed config: --cfg job. Hydra's own flags: --hydra-help."
 template: |-
   ${hydra.help.header}
 
-  Each model config names its trainer, which runs inside an MLflow run opened here, logs its
-  curves and metrics, and registers the model (vip-dl-*, vip-rl-*, vip-crash-gru). A model
-  already trained with the same config is skipped (force=true retrains it).
+  Each model config names its trainer, which runs inside an MLflow run opened here (in the
+  experiment training, named after the model it registers), logs its curves and metrics, and
+  registers the model (vip-dl-*, vip-rl-*, vip-crash-gru) with the alias of its profile: configs
+  name it models:/<name>@quick or @paper. A model already trained with the same config is
+  skipped (force=true retrains it).
 
   Usage: python -m vip.train [-m] model=<kind>/<name> [group=option ...] [key=value ...]
 
@@ -22,7 +24,7 @@ template: |-
     hydra/launcher   joblib2 (default: 2 workers) | local | slurm
 
   Key overrides:
-    profile=quick      quick: minutes | paper: the study's training budgets
+    profile=quick      quick: minutes | paper: the study's training budgets (and the alias)
     seed=0             training seed
     force=true         retrain even if a FINISHED run with the same config exists
     model.subset=good model.window_s=0.2   DL zoo: proficiency subset and input window
