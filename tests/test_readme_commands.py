@@ -72,7 +72,6 @@ HOW: dict[str, tuple[str, list[str]]] = {
     "python -m vip.run -m experiment=digital_twins trial.n_trials=10": ("pipeline", TINY_RUN),
     "python -m vip.run -m experiment=digital_twins_sensitivity": ("pipeline", ["trial.n_trials=1", *TINY_RUN]),
     "python -m vip.report": ("pipeline", []),
-    "make report": ("pipeline", []),
     "python -m vip.play +study=human_ai session=1 participant=P01": ("pipeline", STUDY_PLAY),
     "python -m vip.finetune assistant=A data=outputs/human_ai": ("pipeline", []),
     "python -m vip.play +study=human_ai session=2 participant=P01": ("pipeline", [*STUDY_PLAY, "survey=false"]),
