@@ -1,4 +1,4 @@
-"""Fine-tune an assistant on the study's coaching disagreements (paper §5.2, spec §8.3):
+"""Fine-tune an assistant on the study's coaching disagreements (paper §5.2):
 
     python -m vip.finetune assistant=A data=outputs/human_ai [+study=...] [target=human]
 

@@ -1,4 +1,4 @@
-# Trials of one cell and the pilot's response to suggestions (paper §4.3, DESIGN §4).
+# Trials of one cell and the pilot's response to suggestions (paper §4.3).
 n_trials: 3
 duration_s: 30.0               # simulated seconds (6000 steps of 5 ms)
 seed: 0                        # trial i of every cell of a pilot uses streams derived from (seed, i)

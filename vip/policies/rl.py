@@ -2,8 +2,8 @@
 
 Contract (REF's RL models, `vip.envs`): observation [cos θ, sin θ, ω] (rad, rad/s; float32) from
 the current state, action in [−1, 1] in the VIP sign, at 50 Hz. The assistant acts with the
-model's deterministic action (REF sampled SAC's stochastic policy; DESIGN: deterministic unless
-asked). The engine calls `act` once per 50-Hz update for the whole batch of trials (1500 times per
+model's deterministic action (REF sampled SAC's stochastic policy; vip's choice: deterministic, so a
+cell's numbers depend only on its seeds). The engine calls `act` once per 50-Hz update for the whole batch of trials (1500 times per
 30-s cell), so the SB3 policy network is called directly on the batch under `torch.inference_mode`
 instead of going through `model.predict` (no per-call space checks or numpy round trips).
 

@@ -1,5 +1,5 @@
 # DDPG assistant (stable-baselines3) on vip/Balance-v0.  python -m vip.train model=rl/ddpg [profile=paper]
-# Hyper-parameters: REF's effective values (SB3 2.0 defaults read from its zips; spec §5.3).
+# Hyper-parameters: REF's effective values (SB3 2.0 defaults, as read from the authors' saved model zips).
 name: ddpg
 trainer: vip.training.rl.train
 algo: ddpg
