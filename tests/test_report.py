@@ -147,7 +147,7 @@ def test_compare_to_writes_the_sign_agreement_with_another_report(store, tmp_pat
     t3.loc[flip, "diff"] *= -1    # one crash cell of the other report has the opposite sign
     t3.to_csv(other / "table3_long.csv", index=False)
     out = tmp_path / "cmp"
-    r = run(store, "vip.report", "tracking.experiment=vip", f"compare_to={other}", f"out_dir={out}")
+    r = run(store, "vip.report", "tracking.experiment=smoke", f"compare_to={other}", f"out_dir={out}")
     assert r.returncode == 0, r.stderr[-2000:]
     s = pd.read_csv(out / "profile_agreement.csv").set_index("metric")
     assert s.loc["all", "cells"] == len(t3) and s.loc["all", "agree"] == len(t3) - len(flip)
@@ -155,7 +155,7 @@ def test_compare_to_writes_the_sign_agreement_with_another_report(store, tmp_pat
 
 
 def test_compare_to_a_folder_without_a_report_is_one_line(store, tmp_path):
-    r = run(store, "vip.report", "tracking.experiment=vip", f"compare_to={tmp_path}", f"out_dir={tmp_path / 'x'}")
+    r = run(store, "vip.report", "tracking.experiment=smoke", f"compare_to={tmp_path}", f"out_dir={tmp_path / 'x'}")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "compare_to=" in r.stderr and "table3_long.csv" in r.stderr
     assert not (tmp_path / "x").exists()
