@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from tests.stand_ins import AnglePredictor
 from vip.data.synthetic import human_pilot
 from vip.policies.analytic import PDAssistant, PDPilot
 from vip.sim.policy import D, OMEGA, THETA, StatelessPolicy, window_samples
@@ -112,20 +113,6 @@ def test_shapes(n):
     log = simulate(P, TrialParams(n_trials=n, duration_s=0.5), PDPilot())
     assert log.theta_rad.shape == (n, 100)
     assert len(log.to_frame()) == n * 100
-
-
-class AnglePredictor(StatelessPolicy):
-    """A deterministic stand-in crash predictor: P(crash) rises with |θ| and |ω| of the newest sample."""
-
-    sample_rate_hz, window_s = 50.0, 1.0
-
-    @property
-    def window_samples(self):
-        return window_samples(self.window_s, self.sample_rate_hz, include_current=False)
-
-    def act(self, window, rows):
-        now = window[:, -1, :]
-        return 1.0 / (1.0 + np.exp(-(8 * np.abs(now[:, THETA]) + 2 * np.abs(now[:, OMEGA]) - 3.0)))
 
 
 class RowsRecorder(PDAssistant):

@@ -17,6 +17,7 @@ import pandas as pd  # noqa: E402
 import pygame  # noqa: E402
 import pytest  # noqa: E402
 
+from tests.stand_ins import AnglePredictor  # noqa: E402
 from vip.config import ConfigError, trial_params  # noqa: E402
 from vip.play.clock import FakeClock  # noqa: E402
 from vip.play.events import ScriptedEvents  # noqa: E402
@@ -26,7 +27,6 @@ from vip.policies.analytic import PDAssistant, PDPilot  # noqa: E402
 from vip.sim.engine import CrashGate, TrialParams, simulate  # noqa: E402
 from vip.sim.log import TrialLog  # noqa: E402
 from vip.sim.physics import PhysicsParams  # noqa: E402
-from vip.sim.policy import OMEGA, THETA, StatelessPolicy, window_samples  # noqa: E402
 from vip.sim.trigger import ACTOR_ASSISTANT  # noqa: E402
 
 P = PhysicsParams()
@@ -41,20 +41,6 @@ def _pygame():
     pygame.init()
     yield
     pygame.quit()
-
-
-class AnglePredictor(StatelessPolicy):
-    """A deterministic stand-in crash predictor: P(crash) rises with |θ| and |ω| of the newest sample."""
-
-    sample_rate_hz, window_s = 50.0, 1.0
-
-    @property
-    def window_samples(self):
-        return window_samples(self.window_s, self.sample_rate_hz, include_current=False)
-
-    def act(self, window, rows):
-        now = window[:, -1, :]
-        return 1.0 / (1.0 + np.exp(-(8 * np.abs(now[:, THETA]) + 2 * np.abs(now[:, OMEGA]) - 3.0)))
 
 
 def pilot():
