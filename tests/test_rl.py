@@ -247,3 +247,36 @@ def test_airl_demonstrations_replayed_through_the_env_dynamics():
         env.theta_rad, env.omega_rad_s = float(frame.theta_rad[i]), float(frame.omega_rad_s[i])
         obs, _, term, _, _ = env.step(recorded.acts[i])
         assert np.array_equal(replayed.next_obs[i], obs) and replayed.dones[i] == term
+
+
+def test_airl_keeps_the_generator_that_flew_best(store):
+    """SAC-AIRL registers the checkpoint with the best validation solo (fewest crashes, then smallest
+    mean |θ|), not simply the last one: its recorded validation figures name the step kept, and the
+    kept generator flies that validation again with the same figures."""
+    from vip.training import rl
+
+    select = ["model.airl.select.every_timesteps=128", "model.airl.select.n_trials=2",
+              "model.airl.select.duration_s=2.0"]
+    cfg = train_cfg(store, "sac_airl", "model.budget.quick.timesteps=512", *select)
+    c = validate_train(cfg)
+    exp_id = tracking.prepare_store(c["tracking"])
+    with mlflow.start_run(experiment_id=exp_id, run_name="train/sac_airl-select") as run:
+        model, figures = rl.fit(cfg)
+    client = MlflowClient()
+    crashes = {m.step: m.value for m in client.get_metric_history(run.info.run_id, "train/val_crashes")}
+    theta = {m.step: m.value for m in client.get_metric_history(run.info.run_id, "train/val_mean_abs_theta_deg")}
+    assert len(crashes) == figures["selection_checkpoints"] == 4 and set(crashes) == set(theta)
+    best = min(crashes, key=lambda step: (crashes[step], theta[step]))
+    assert figures["selected_timesteps"] == best
+    again = rl.fly_solo(model, None, {"n_trials": 2, "duration_s": 2.0, "seed": 1000})
+    assert again["solo_crashes"] == crashes[best]
+    assert again["solo_mean_abs_theta_deg"] == pytest.approx(theta[best], rel=1e-9)
+
+
+def test_airl_selection_interval_is_checked(store):
+    from vip.training import rl
+
+    cfg = train_cfg(store, "sac_airl", "model.airl.select.every_timesteps=100")
+    with pytest.raises(ValueError, match=r"^model\.airl\.select\.every_timesteps=100 is invalid: expected null or a "
+                                         r"whole number ≥ gen_train_timesteps \(128\)$"):
+        rl.fit(cfg)

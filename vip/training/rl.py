@@ -393,9 +393,65 @@ def _train_airl(m, c, curves, seed):
                        allow_variable_horizon=bool(a["allow_variable_horizon"]),
                        disc_opt_kwargs=a.get("disc_opt_kwargs"), log_dir=tmp,
                        custom_logger=imit_logger.configure(folder=tmp, format_strs=[]))
-        trainer.train(total_timesteps=steps, callback=lambda _round: curves.flush())
+        keeper = BestGenerator(gen, c.get("physics"), a.get("select") or {}, int(a["gen_train_timesteps"]))
+
+        def after_round(round_index: int) -> None:
+            curves.flush()
+            keeper.after_round(round_index)
+
+        trainer.train(total_timesteps=steps, callback=after_round)
     return gen, {"timesteps": float(gen.num_timesteps), "demo_transitions": float(len(demos)),
-                 "expert_load_minutes": load_minutes}
+                 "expert_load_minutes": load_minutes, **keeper.restore()}
+
+
+class BestGenerator:
+    """Keeps the AIRL generator that flew best in short validation solos taken every
+    `select.every_timesteps` (fewest crashes, then smallest mean |θ|), because adversarial training
+    does not improve the generator monotonically. The validation flights use their own seed, so the
+    solo check after training is not the flight the selection was made on."""
+
+    def __init__(self, gen, physics: Mapping | None, select: Mapping, steps_per_round: int):
+        every = select.get("every_timesteps")
+        if every is not None and (not isinstance(every, int) or isinstance(every, bool) or every < steps_per_round):
+            raise ValueError(f"model.airl.select.every_timesteps={every!r} is invalid: expected null or a whole "
+                             f"number ≥ gen_train_timesteps ({steps_per_round})")
+        self.gen, self.physics, self.select = gen, physics, select
+        self.rounds = None if every is None else every // steps_per_round
+        self.steps_per_round = steps_per_round
+        self.best: tuple[tuple[float, float], int, dict] | None = None
+        self.n_checkpoints = 0
+
+    def after_round(self, round_index: int) -> None:
+        if self.rounds is None or (round_index + 1) % self.rounds:
+            return
+        self.checkpoint(int(self.gen.num_timesteps))
+
+    def checkpoint(self, timesteps: int) -> None:
+        import copy
+
+        import mlflow
+
+        flight = fly_solo(self.gen, self.physics, {k: self.select[k] for k in ("n_trials", "duration_s", "seed")})
+        self.n_checkpoints += 1
+        score = (flight["solo_crashes"], flight["solo_mean_abs_theta_deg"])
+        if math.isfinite(score[1]) and mlflow.active_run() is not None:
+            mlflow.log_metrics({"train/val_crashes": score[0], "train/val_mean_abs_theta_deg": score[1]},
+                               step=timesteps)
+        if self.best is None or (math.isfinite(score[1]) and score < self.best[0]):
+            self.best = (score, timesteps, copy.deepcopy(self.gen.policy.state_dict()))
+
+    def restore(self) -> dict[str, float]:
+        """Load the best checkpoint's weights into the generator (the last one also competes)."""
+        if self.rounds is None:
+            return {}
+        done = int(self.gen.num_timesteps)
+        if self.best is None or self.best[1] != done:
+            self.checkpoint(done)
+        score, timesteps, weights = self.best
+        self.gen.policy.load_state_dict(weights)
+        print(f"[vip] train/sac_airl: kept the generator of {timesteps} steps (validation solo: {score[0]:g} "
+              f"crashes, mean |θ| {score[1]:.1f}°; {self.n_checkpoints} checkpoints)")
+        return {"selected_timesteps": float(timesteps), "selection_checkpoints": float(self.n_checkpoints)}
 
 
 RECIPES = {"sac": _train_rl, "ddpg": _train_rl, "sac_bc": _train_bc, "ddpg_bc": _train_bc, "sac_airl": _train_airl}

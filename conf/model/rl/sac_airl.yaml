@@ -45,6 +45,16 @@ airl:                          # imitation.algorithms.adversarial.airl.AIRL(...)
   disc_opt_kwargs: null        # Adam defaults
   reward_net:                  # imitation.rewards.reward_nets.BasicShapedRewardNet(...)
     normalize_input_layer: RunningNorm
+  # The generator that is registered: AIRL's generator does not improve monotonically (quick, seed 0:
+  # 24 576 steps 7.3°, 32 768 6.0°, 40 960 9.5°; paper, 150 000 steps trained straight through: 120
+  # crashes at 29°), so every `every_timesteps` it flies a short validation solo (its own seed, not the
+  # solo check's) and the best flight — fewest crashes, then smallest mean |θ| — is kept, the last
+  # checkpoint included. every_timesteps: null registers the last generator.
+  select:
+    every_timesteps: 8192        # 32 rounds of gen_train_timesteps
+    n_trials: 3
+    duration_s: 30.0
+    seed: 1000                   # the solo check (evaluate.seed) flies other trials
 budget:
   quick:
     timesteps: 32768           # 128 rounds; seed 0: 16 384 → 23.5° (fails), 24 576 → 7.3°, 32 768 → 6.0° (seed 1: 8.1°), 40 960 → 9.5°
