@@ -159,3 +159,24 @@ def test_compare_to_a_folder_without_a_report_is_one_line(store, tmp_path):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "compare_to=" in r.stderr and "table3_long.csv" in r.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_a_retrained_assistant_supersedes_its_older_cells(tmp_path):
+    """Cells of a retrained model (new resume keys, same pilot × assistant × rule) replace the old
+    ones in the report instead of standing beside them."""
+    from vip.report import cell_runs
+
+    mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = mlflow.create_experiment("grid")
+    ids = {}
+    for key, assistant, pilot in [("old", "sac_airl", "good_mars"), ("solo", "none", "good_mars"),
+                                  ("new", "sac_airl", "good_mars"), ("other", "sac_airl", "bad_mars")]:
+        with mlflow.start_run(experiment_id=exp) as r:
+            mlflow.set_tags({"vip.kind": "cell", "vip.resume_key": key, "vip.pilot": pilot,
+                             "vip.assistant": assistant, "vip.seed": "0"})
+            mlflow.log_params({"trial.follow": "ref", "trial.reaction_delay_s": 0.4,
+                               "trial.ref_frame_rate_hz": 60.0, "trial.acceptance_prob": 0.8})
+        ids[key] = r.info.run_id
+        time.sleep(0.01)  # distinct start times
+    cells = cell_runs("grid")
+    assert sorted(cells["run_id"]) == sorted([ids["solo"], ids["new"], ids["other"]])

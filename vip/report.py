@@ -49,8 +49,10 @@ DIFF_LABELS = {"crashes": "Δ crashes (count, summed over trials)", "pct_destab"
 
 
 def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
-    """The newest FINISHED cell run per resume key: run_id, pilot, assistant, seed, keys and the
-    assistant's `_target_` (what family it belongs to)."""
+    """The newest FINISHED cell run per pilot × assistant × crash predictor × seed × rule: run_id,
+    pilot, assistant, seed, keys and the assistant's `_target_` (what family it belongs to). Newest
+    per cell, not per resume key: a retrained assistant or a longer trial count makes new cells
+    (new keys) beside the old ones, and the report describes the newest."""
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient()
@@ -76,7 +78,14 @@ def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
                      "assistant_model": r.data.params.get("assistant.model", ""),
                      "start_time": r.info.start_time,
                      **{c: _param(r.data.params, k, c) for c, k in sensitivity.PARAM_KEYS.items()}})
-    return pd.DataFrame(rows)
+    cells = pd.DataFrame(rows)
+    if cells.empty:
+        return cells
+    newest = cells.drop_duplicates(["pilot", "assistant", "crash_predictor", "seed", *sensitivity.RULE_COLUMNS])
+    if len(newest) < len(cells):
+        print(f"[vip.report] {experiment}: {len(cells) - len(newest)} older cell runs superseded by newer runs "
+              "of the same pilot, assistant and rule (a retrained model or another trial count)")
+    return newest.reset_index(drop=True)
 
 
 def _param(params: dict, key: str, column: str):
