@@ -51,7 +51,7 @@ models: data ## train and register the DL zoo, the five RL/imitation assistants,
 	$(PY) -m vip.train -m experiment=rl_zoo_and_crash profile=$(PROFILE)
 
 pilots: models ## pick the MARS twins by k-means, train the VIP twins and the Good assistant instance
-	$(PY) -m vip.select_pilots --profile $(PROFILE)
+	$(PY) -m vip.select_pilots profile=$(PROFILE)
 
 grid: ## the digital-twins study: 6 pilots × (21 assistants + solo), GRID_TRIALS × 30-s trials per cell
 	$(PY) -m vip.run -m experiment=digital_twins trial.n_trials=$(GRID_TRIALS) profile=$(PROFILE) $(RUN_ARGS)

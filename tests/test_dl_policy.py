@@ -11,6 +11,7 @@ from vip.sim.engine import TrialParams, simulate
 from vip.sim.physics import PhysicsParams
 
 torch.set_num_threads(1)
+TOLERANCE = 0.35  # the pilot selection's acceptance of a twin in these examples (±35 %)
 
 
 class RecordingDLPolicy(DLPolicy):
@@ -187,7 +188,9 @@ def test_tiny_training_run_through_vip_train(store, tmp_path, monkeypatch):
 def test_pilot_selection_labels_clusters_by_the_papers_rule_and_picks_matching_subsets():
     import pandas as pd
 
-    from vip import select_pilots as sp
+    from vip.solo_flights import FEATURES
+    from vip.twins import choose
+    from vip.twins.fidelity import GROUPS
 
     rng = np.random.default_rng(0)
     level = {"good": 0.0, "med": 1.0, "bad": 2.0}
@@ -195,29 +198,32 @@ def test_pilot_selection_labels_clusters_by_the_papers_rule_and_picks_matching_s
     for group, x in level.items():
         for arch, subset in [("lstm", "good"), ("gru", "med"), ("mlp", "bad")]:
             # cluster by behaviour `group`; the model's training subset varies inside each cluster
-            f = {k: 10 + 10 * x + rng.normal(0, 0.3) for k in sp.FEATURES}
+            f = {k: 10 + 10 * x + rng.normal(0, 0.3) for k in FEATURES}
             f["mean_abs_d"] = 0.1 + 0.2 * x + rng.normal(0, 0.005)
             rows.append({"name": f"{arch}-{subset}-{group}", "arch": arch, "subset": subset, **f})
     table = pd.DataFrame(rows)
-    out, choice = sp.select(table, references={})
+    out, choice = choose.select(table, references={}, tolerance=TOLERANCE)
     assert (out["cluster"] == out["name"].str.split("-").str[2]).all()
-    for g in sp.GROUPS:
-        r = out.loc[choice[g]["index"]]
-        assert r["cluster"] == g and r["subset"] == g and not choice[g]["fallback"]
+    for g in GROUPS:
+        r = out.loc[choice[g].index]
+        assert r["cluster"] == g and r["subset"] == g and not choice[g].fallback
     # no Bad-subset model in the Bad cluster → the nearest Bad-subset model elsewhere, flagged
-    out, choice = sp.select(table[~((table["subset"] == "bad") & table["name"].str.endswith("bad"))], {})
-    assert choice["bad"]["fallback"] and out.loc[choice["bad"]["index"], "subset"] == "bad"
+    out, choice = choose.select(table[~((table["subset"] == "bad") & table["name"].str.endswith("bad"))], {},
+                                tolerance=TOLERANCE)
+    assert choice["bad"].fallback and out.loc[choice["bad"].index, "subset"] == "bad"
 
 
 def test_exemplar_is_the_candidate_with_the_smallest_fidelity_error_and_confirmation_reranks():
     import pandas as pd
 
-    from vip import select_pilots as sp
+    from vip.twins import choose
+    from vip.twins.fidelity import fidelity_error
+    from vip.twins.fit import best_spread
 
     people = pd.Series({"crashes": 10.0, "pct_destab": 20.0, "mean_abs_theta_deg": 15.0, "rms_omega_deg_s": 60.0,
                         "sd_theta_deg": 18.0, "mean_abs_omega_deg_s": 45.0, "sd_omega_deg_s": 55.0, "mean_abs_d": 0.3})
-    assert sp.fidelity_error(people, people) == 0.0
-    assert sp.fidelity_error({**people, "crashes": 14.0}, people) == pytest.approx(0.4)  # the worst metric counts
+    assert fidelity_error(people, people) == 0.0
+    assert fidelity_error({**people, "crashes": 14.0}, people) == pytest.approx(0.4)  # the worst metric counts
 
     def model(name, subset, scale, **over):
         return {"name": name, "arch": "mlp", "subset": subset, **(people * scale).to_dict(), **over}
@@ -227,26 +233,27 @@ def test_exemplar_is_the_candidate_with_the_smallest_fidelity_error_and_confirma
             model("med-1", "med", 1.6), model("med-2", "med", 1.7), model("bad-1", "bad", 3.0), model("bad-2", "bad", 3.1)]
     table = pd.DataFrame(rows)
     refs = {"good": people, "med": people * 1.6, "bad": people * 3.0}
-    out, choice = sp.select(table, refs)
+    out, choice = choose.select(table, refs, tolerance=TOLERANCE)
     # k-means puts the hovering model alone in the Good cluster; it is 80 % off, the Good-subset
     # model with 20 % error sits elsewhere → the search widens and says so
     assert out.loc[out["name"] == "hover-good", "cluster"].item() == "good"
-    assert out.loc[choice["good"]["index"], "name"] == "near-good" and choice["good"]["outside_cluster"]
-    assert [out.loc[i, "name"] for i in choice["good"]["ranked"]][:2] == ["near-good", "far-good"]
+    assert out.loc[choice["good"].index, "name"] == "near-good" and choice["good"].outside_cluster
+    assert [out.loc[i, "name"] for i in choice["good"].ranked][:2] == ["near-good", "far-good"]
     # confirmation flights on more trials overturn a lucky short flight
     flights = {"near-good": {**people, "crashes": 16.0}, "far-good": {**people, "crashes": 11.0}}
-    sp.confirm(out, {"good": choice["good"]}, {"good": people},
-               batch(lambda r, s: flights.get(r["name"], dict(people * 0.2))), top=2)
-    assert out.loc[choice["good"]["index"], "name"] == "far-good" and choice["good"]["spread"] == 1.0
-    assert choice["good"]["confirmed"][(choice["good"]["index"], 1.0)]["error"] == pytest.approx(0.1)
+    choose.confirm(out, {"good": choice["good"]}, {"good": people},
+                   batch(lambda r, s: flights.get(r["name"], dict(people * 0.2))), top=2, spreads=(1.0,),
+                   tolerance=TOLERANCE)
+    assert out.loc[choice["good"].index, "name"] == "far-good" and choice["good"].spread == 1.0
+    assert choice["good"].confirmed[(choice["good"].index, 1.0)]["error"] == pytest.approx(0.1)
     # each candidate at each spread: a narrower spread that crashes as the people do wins
     by_spread = {1.0: {**people, "crashes": 20.0}, 0.5: {**people, "crashes": 10.5}}
-    sp.confirm(out, {"good": choice["good"]}, {"good": people},
-               batch(lambda r, s: by_spread[s] if r["name"] == "near-good" else {**people, "crashes": 30.0}),
-               top=2, spreads=(1.0, 0.5))
-    assert out.loc[choice["good"]["index"], "name"] == "near-good" and choice["good"]["spread"] == 0.5
-    assert len(choice["good"]["confirmed"]) == 4
-    assert sp.best_spread(lambda spreads: [by_spread[s] for s in spreads], people, (1.0, 0.5))[0] == 0.5
+    choose.confirm(out, {"good": choice["good"]}, {"good": people},
+                   batch(lambda r, s: by_spread[s] if r["name"] == "near-good" else {**people, "crashes": 30.0}),
+                   top=2, spreads=(1.0, 0.5), tolerance=TOLERANCE)
+    assert out.loc[choice["good"].index, "name"] == "near-good" and choice["good"].spread == 0.5
+    assert len(choice["good"].confirmed) == 4
+    assert best_spread(lambda spreads: [by_spread[s] for s in spreads], people, (1.0, 0.5))[0] == 0.5
 
 
 def test_warm_start_continues_from_a_registered_model_of_the_same_shape(store):
@@ -283,24 +290,28 @@ def test_a_narrower_spread_narrows_a_twins_draws():
 def test_confirmation_looks_outside_the_cluster_when_no_cluster_member_passes():
     import pandas as pd
 
-    from vip import select_pilots as sp
+    from vip.solo_flights import FEATURES
+    from vip.twins.choose import Choice, confirm
 
-    people = pd.Series({k: 10.0 for k in sp.FEATURES})
+    people = pd.Series({k: 10.0 for k in FEATURES})
     table = pd.DataFrame([{"name": n} for n in ("hover", "near", "far")])
-    ch = {"ranked": [0], "matching": [1, 2, 0], "in_cluster": {0}}
+    ch = Choice(index=0, reference="synthetic people", ranked=[0], matching=[1, 2, 0], in_cluster=frozenset({0}))
     feats = {"hover": people * 0.2, "near": people * 1.1, "far": people * 2.0}
-    sp.confirm(table, {"good": ch}, {"good": people}, batch(lambda r, s: feats[r["name"]]), top=1)
-    assert ch["index"] == 1 and ch["outside_cluster"] and set(k[0] for k in ch["confirmed"]) == {0, 1}
-    ch = {"ranked": [1], "matching": [1, 2], "in_cluster": {1}}   # the cluster member passes: nobody else flies
-    sp.confirm(table, {"good": ch}, {"good": people}, batch(lambda r, s: feats[r["name"]]), top=1)
-    assert ch["index"] == 1 and not ch["outside_cluster"] and set(k[0] for k in ch["confirmed"]) == {1}
+    fly = batch(lambda r, s: feats[r["name"]])
+    confirm(table, {"good": ch}, {"good": people}, fly, top=1, spreads=(1.0,), tolerance=TOLERANCE)
+    assert ch.index == 1 and ch.outside_cluster and set(k[0] for k in ch.confirmed) == {0, 1}
+    # the cluster member passes: nobody else flies
+    ch = Choice(index=1, reference="synthetic people", ranked=[1], matching=[1, 2], in_cluster=frozenset({1}))
+    confirm(table, {"good": ch}, {"good": people}, fly, top=1, spreads=(1.0,), tolerance=TOLERANCE)
+    assert ch.index == 1 and not ch.outside_cluster and set(k[0] for k in ch.confirmed) == {1}
 
 
 def test_a_moved_twin_alias_or_a_new_spread_changes_the_cells_resume_key(store):
     import mlflow
 
-    from vip import registry, select_pilots, tracking
+    from vip import registry, tracking
     from vip.run import semantic_config
+    from vip.twins.fit import point_role
 
     with mlflow.start_run(experiment_id=store):
         a = registry.log_torch(lstm_50hz(seed=5), "vip-dl-lstm-good-w0.2-mars")
@@ -311,32 +322,36 @@ def test_a_moved_twin_alias_or_a_new_spread_changes_the_cells_resume_key(store):
     def key():
         return tracking.resume_key(semantic_config(c))
 
-    select_pilots.point_role("vip-twin-good-mars", "good_mars", a, spread=1.0)
+    point_role("vip-twin-good-mars", "good_mars", a, spread=1.0)
     k1 = key()
     assert key() == k1
-    select_pilots.point_role("vip-twin-good-mars", "good_mars", a, spread=0.5)
+    point_role("vip-twin-good-mars", "good_mars", a, spread=0.5)
     k2 = key()
-    select_pilots.point_role("vip-twin-good-mars", "good_mars", b, spread=0.5)
+    point_role("vip-twin-good-mars", "good_mars", b, spread=0.5)
     assert len({k1, k2, key()}) == 3
 
 
 def test_selection_report_lists_every_vip_twin_spread_flight_and_marks_the_chosen_one(tmp_path):
     import pandas as pd
 
-    from vip import select_pilots as sp
+    from vip.solo_flights import FEATURES
+    from vip.twins.choose import Choice
+    from vip.twins.fidelity import GROUPS
+    from vip.twins.fit import Trained
+    from vip.twins.summary import Summary, write_report
 
-    feats = {k: 1.0 for k in sp.FEATURES}
+    feats = {k: 1.0 for k in FEATURES}
     table = pd.DataFrame([{"name": f"vip-dl-mlp-{g}-w0.2-mars", "label": f"MLP-{g[0].upper()}-0.2", "cluster": g,
-                           "subset": g, "version": "1", "test_mae": 0.1, **feats} for g in sp.GROUPS])
-    choice = {g: {"index": i, "reference": "synthetic people", "fallback": False} for i, g in enumerate(sp.GROUPS)}
+                           "subset": g, "version": "1", "test_mae": 0.1, **feats} for g in GROUPS])
+    choice = {g: Choice(index=i, reference="synthetic people") for i, g in enumerate(GROUPS)}
     flights = {1.0: {**feats, "crashes": 9.0, "error": 0.4}, 0.75: {**feats, "crashes": 6.0, "error": 0.1}}
-    trained = {"good_vip": {"registered_name": "vip-dl-mlp-good-w0.2-vip", "version": "1", "test_mae": 0.05,
-                            "time_fit_s": 2.0, "spread": 0.75, "spread_flights": flights,
-                            "from": "vip-dl-mlp-good-w0.2-mars/1"}}
-    ctx = {"physics": "pyvip", "n_trials": 3, "duration_s": 30.0, "seed": 0, "time_fly_s": 1.0, "table": table,
-           "choice": choice, "trained": trained, "confirm_trials": 10}
+    trained = {"good_vip": Trained(registered_name="vip-dl-mlp-good-w0.2-vip", version="1", test_mae=0.05,
+                                   time_fit_s=2.0, spread=0.75, spread_flights=flights,
+                                   continued_from="vip-dl-mlp-good-w0.2-mars/1")}
+    summary = Summary(physics="pyvip", n_trials=3, duration_s=30.0, seed=0, confirm_trials=10, tolerance=TOLERANCE,
+                      time_fly_s=1.0, table=table, choice=choice, trained=trained)
     path = tmp_path / "pilot_selection.md"
-    sp.write_report(path, ctx)
+    write_report(path, summary)
     rows = [line for line in path.read_text().splitlines() if line.startswith("| good_vip")]
     assert rows[0] == ("| good_vip | `vip-dl-mlp-good-w0.2-vip` v1 | `vip-dl-mlp-good-w0.2-mars/1` | 0.0500 | 2 |")
     assert rows[1:] == ["| good_vip | 1 | 40 % | 9 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.000 |",
@@ -344,33 +359,35 @@ def test_selection_report_lists_every_vip_twin_spread_flight_and_marks_the_chose
 
 
 def test_vip_twin_sources_start_with_the_mars_twin_then_follow_the_confirmed_errors():
-    from vip import select_pilots as sp
+    from vip.twins.choose import Choice
+    from vip.twins.fit import vip_twin_sources
 
-    ch = {"index": 4, "confirmed": {(4, 1.0): {"error": 0.3}, (7, 1.0): {"error": 0.9}, (7, 0.5): {"error": 0.2},
-                                    (2, 1.0): {"error": 0.5}, (4, 0.5): {"error": 0.1}}}
-    assert sp.vip_twin_sources(ch) == [4, 7, 2]
-    assert sp.vip_twin_sources({"index": 3}) == [3]
+    ch = Choice(index=4, reference="synthetic people",
+                confirmed={(4, 1.0): {"error": 0.3}, (7, 1.0): {"error": 0.9}, (7, 0.5): {"error": 0.2},
+                           (2, 1.0): {"error": 0.5}, (4, 0.5): {"error": 0.1}})
+    assert vip_twin_sources(ch) == [4, 7, 2]
+    assert vip_twin_sources(Choice(index=3, reference="synthetic people")) == [3]
 
 
 def test_a_vip_twin_that_misses_its_people_is_replaced_by_the_next_candidates_warm_start():
-    from vip import select_pilots as sp
+    from vip.twins.fit import Trained, pick_vip_twin
 
     errors = {"a": 0.85, "b": 0.20, "c": 0.05}
     fitted = []
 
     def fit_and_fly(src):
         fitted.append(src)
-        return {"from": src, "error": errors[src]}
+        return Trained(f"vip-dl-mlp-good-w0.2-vip-{src}", "1", 0.1, 1.0, continued_from=src, error=errors[src])
 
-    best, tried = sp.pick_vip_twin(["a", "b", "c"], fit_and_fly, tries=3)
-    assert best["from"] == "b" and fitted == ["a", "b"]  # stops at the first one within ±35 %
+    best, tried = pick_vip_twin(["a", "b", "c"], fit_and_fly, tries=3, tolerance=TOLERANCE)
+    assert best.continued_from == "b" and fitted == ["a", "b"]  # stops at the first one within ±35 %
     fitted.clear()
     errors.update(b=0.6, c=0.7)
-    best, tried = sp.pick_vip_twin(["a", "b", "c"], fit_and_fly, tries=2)
-    assert best["from"] == "b" and fitted == ["a", "b"]  # none passes: the nearest of the tries
+    best, tried = pick_vip_twin(["a", "b", "c"], fit_and_fly, tries=2, tolerance=TOLERANCE)
+    assert best.continued_from == "b" and fitted == ["a", "b"]  # none passes: the nearest of the tries
     fitted.clear()
-    best, _ = sp.pick_vip_twin(["c", "a"], fit_and_fly, tries=3)
-    assert fitted == ["c", "a"] and best["from"] == "c"
+    best, _ = pick_vip_twin(["c", "a"], fit_and_fly, tries=3, tolerance=TOLERANCE)
+    assert fitted == ["c", "a"] and best.continued_from == "c"
 
 
 def test_solo_flights_give_the_same_numbers_in_one_process_or_two():

@@ -55,11 +55,12 @@ EXAMPLES = {
     "vip.train": "python -m vip.train model=rl/sac profile=quick",
     "vip.finetune": "python -m vip.finetune assistant=A data=outputs/human_ai",
     "vip.hitl_sim": "python -m vip.hitl_sim study.simulation.participants=2 study.trial_duration_s=5",
-    "vip.select_pilots": "python -m vip.select_pilots --profile quick",
+    "vip.select_pilots": "python -m vip.select_pilots profile=paper",
 }
 
 
-@pytest.mark.parametrize("config_name", ["config", "train", "report", "play", "generate", "finetune"])
+@pytest.mark.parametrize("config_name", ["config", "train", "report", "play", "generate", "finetune",
+                                         "select_pilots"])
 def test_the_help_of_a_primary_config_names_each_of_its_config_groups(config_name):
     """The help templates list groups by hand (Hydra's $APP_CONFIG_GROUPS lists every group of
     conf/, most of which a command never reads): one left out is caught here."""

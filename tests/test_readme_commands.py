@@ -53,6 +53,7 @@ HOW: dict[str, tuple[str, list[str]]] = {
     "python -m vip.play mode=assisted assistant=pd n_trials=3": ("fast", HEADLESS_PLAY),
     "python -m vip.hitl_sim execute=ref": ("fast", TINY_STUDY),
     "python -m vip.tracking ui-url --pilot bad_vip": ("fast", []),
+    "python -m vip.select_pilots --help": ("fast", []),
     "make": ("fast", []),
     "make help": ("fast", []),
     "make setup": ("fast", []),

@@ -5,6 +5,6 @@
 name: good_mars
 _target_: vip.policies.dl.dl_policy
 stochastic: true             # a twin samples its predictive distribution (people pulse; the mean does not)
-spread: null                 # SD scale of the draws; null: the one vip.select_pilots stored with the twin
+spread: null                 # SD scale of the draws; null: the twin card's (vip/policies/twin_card.py), chosen by vip.select_pilots
 model: models:/vip-twin-good-mars@good_mars
 train_command: python -m vip.select_pilots   # named in the error when the twin is missing

@@ -15,8 +15,10 @@ pulse, and the mean of "start, hold or end a pulse" is a motion nobody makes. Th
 each trial's own generator (given in `reset`, taken in blocks of `NOISE_BLOCK` updates per trial),
 so a trial's actions do not depend on the batch it runs in. For a point-head network, or with
 `stochastic: false` (assistant configs), the output is the network's mean and no draw is made.
-`spread` scales the components' SDs (see DeflectionRegressor.sample); null in a config means the
-value `vip.select_pilots` stored on the twin's registry version (tag `spread`), else 1.
+`spread` scales the components' SDs (see DeflectionRegressor.sample). A twin pilot's config says
+`spread: null`: the spread on the twin card of its role version (vip.policies.twin_card), the one
+`vip.select_pilots` chose with the exemplar; a version without a valid card is a one-line
+`TwinCardError` naming the model and the field. A number in the config is used as it is.
 
 Config (`conf/pilot/*_mars.yaml`, `conf/assistant/*.yaml`):
     _target_: vip.policies.dl.dl_policy
@@ -28,11 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from vip.policies.twin_card import SELECT_COMMAND, twin_card
 from vip.sim.policy import D, OMEGA, THETA, unique_rows, window_samples
 
 INPUT_COLUMNS = (THETA, OMEGA, D)  # the order of vip.models.dl_common.FEATURES
 NOISE_BLOCK = 256  # updates of (u, z) drawn at once per trial
-SELECT_COMMAND = "python -m vip.select_pilots"
 
 
 class DLPolicy:
@@ -113,11 +115,12 @@ def train_command_for(model: str) -> str:
 def dl_policy(model: str, name: str = "dl", train_command: str | None = None, stochastic: bool = False,
               spread: float | None = None) -> DLPolicy:
     """Config target: load `model` from the registry (cached per process) and wrap it; with
-    `stochastic`, a mixture-head twin samples its actions (see the module docstring)."""
-    from vip.registry import load_torch, resolve
+    `stochastic`, a mixture-head twin samples its actions at `spread`, which null reads from the
+    twin card (see the module docstring)."""
+    from vip.registry import load_torch
 
     hint = train_command or train_command_for(model)
     module = load_torch(model, hint)
     if spread is None:
-        spread = float(resolve(model, hint).tags.get("spread", 1.0)) if stochastic else 1.0
+        spread = twin_card(model, hint).spread if stochastic else 1.0
     return DLPolicy(module, name=name, stochastic=stochastic, spread=spread)

@@ -1,0 +1,164 @@
+"""The pilot selection's command line and its link to the pilots: the twin card.
+
+The card (vip.policies.twin_card) is how the spread the selection chose reaches the twin pilots;
+these tests fly real networks from a real MLflow store in a scratch directory.
+"""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import mlflow
+import pytest
+import torch
+import yaml
+from mlflow.tracking import MlflowClient
+
+from vip import registry, tracking
+from vip.config import build_policy
+from vip.models.recurrent import build
+from vip.policies.dl import dl_policy
+from vip.policies.twin_card import TwinCard, TwinCardError, twin_card
+from vip.twins.fidelity import GROUPS
+from vip.twins.fit import point_role
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "0"}
+torch.set_num_threads(1)
+
+
+def zoo_network(subset: str, seed: int):
+    """An untrained mixture-head MLP shaped like a zoo model (a twin samples from it)."""
+    torch.manual_seed(seed)
+    m = build("mlp", window_s=0.2, sample_rate_hz=50.0, head="mixture", subset=subset, source="mars").eval()
+    m.fit_normalization([0.0, 0.0, 0.0], [0.2, 0.5, 0.3], 0.0, 0.3)
+    return m
+
+
+def store_at(root: Path) -> tuple[str, list[str]]:
+    """A store in `root`: (experiment id of the test's own runs, the overrides that name it)."""
+    uri, art = f"sqlite:///{root}/mlflow.db", str(root / "art")
+    exp = tracking.prepare_store({"uri": uri, "artifact_root": art, "experiment": "test"})
+    return exp, [f"tracking.uri={uri}", f"tracking.artifact_root={art}"]
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    return store_at(tmp_path_factory.mktemp("mlflow"))[0]
+
+
+def pilot_section(option: str) -> dict:
+    return yaml.safe_load((ROOT / "conf" / "pilot" / f"{option}.yaml").read_text())
+
+
+def test_the_spread_a_selection_chose_reaches_the_twin_pilot(store):
+    with mlflow.start_run(experiment_id=store):
+        mv = registry.log_torch(zoo_network("good", 1), "vip-dl-mlp-good-w0.2-mars")
+    for spread in (0.625, 0.1234567):  # a spread {:g} would round is written in full
+        point_role("vip-twin-good-mars", "good_mars", mv, spread)
+        card = twin_card("models:/vip-twin-good-mars@good_mars")
+        assert card == TwinCard(network=f"{mv.name}/{mv.version}", spread=spread)
+        pilot = build_policy(pilot_section("good_mars"), "pilot")  # the shipped config: `spread: null`
+        assert pilot.stochastic and pilot.spread == spread
+    tags = MlflowClient().get_model_version_by_alias("vip-twin-good-mars", "good_mars").tags
+    assert set(tags) == {"network", "spread"}
+    # a number in the config is used as it is; a mean-suggesting network reads no card
+    assert dl_policy("models:/vip-twin-good-mars@good_mars", stochastic=True, spread=0.5).spread == 0.5
+    assert dl_policy(f"models:/{mv.name}/{mv.version}").spread == 1.0
+
+
+BAD_CARDS = [({"network": "vip-dl-mlp-good-w0.2-mars/1"}, "field 'spread' is missing"),
+             ({"spread": "0.75"}, "field 'network' is missing"),
+             ({"network": "vip-dl-mlp-good-w0.2-mars/1", "spread": "wide"}, "spread='wide': expected a number ≥ 0"),
+             ({"network": "vip-dl-mlp-good-w0.2-mars/1", "spread": "-1"}, "spread=-1.0: expected a number ≥ 0"),
+             ({"network": "vip-dl-mlp-good-w0.2-mars", "spread": "1"},
+              "network='vip-dl-mlp-good-w0.2-mars': expected <name>/<version>")]
+
+
+def test_a_missing_or_invalid_twin_card_is_one_line_naming_the_model_and_the_field(store):
+    with mlflow.start_run(experiment_id=store):
+        mv = registry.log_torch(zoo_network("good", 1), "vip-dl-mlp-good-w0.2-mars")
+    client = MlflowClient()
+    point_role("vip-twin-good-mars", "good_mars", mv, 1.0)  # the role exists; each case is a newer version
+    for tags, field in BAD_CARDS:
+        rv = client.create_model_version("vip-twin-good-mars", source=mv.source, run_id=mv.run_id, tags=tags,
+                                         **({"model_id": mv.model_id} if getattr(mv, "model_id", None) else {}))
+        client.set_registered_model_alias("vip-twin-good-mars", "good_mars", rv.version)
+        with pytest.raises(TwinCardError) as e:
+            build_policy(pilot_section("good_mars"), "pilot")
+        msg = str(e.value)
+        assert "\n" not in msg and field in msg, msg
+        assert msg.startswith("twin card of 'models:/vip-twin-good-mars@good_mars' "
+                              f"(version vip-twin-good-mars/{rv.version}): "), msg
+        assert isinstance(e.value, registry.ModelNotRegistered)  # reported as a missing model is: one line
+
+
+def run(cwd: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "vip.select_pilots", *args], cwd=cwd, env=ENV,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_help_is_the_projects_page(tmp_path):
+    r = run(tmp_path, "--help")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "\n  python -m vip.select_pilots profile=paper\n" in r.stdout
+    assert "powered by Hydra" not in r.stdout.lower() and "Traceback" not in r.stderr
+    assert not (tmp_path / "outputs").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["n_trials=0"], "n_trials=0 is invalid: expected a whole number ≥ 1"),
+    (["spreads=[1,-0.5]"], "spreads=[1, -0.5] is invalid: expected a non-empty list of numbers ≥ 0"),
+    (["profile=fast"], "profile='fast' is invalid: expected one of quick, paper"),
+    (["stages=[select,fit]"], "stages=['select', 'fit'] is invalid"),
+    (["n_trail=3"], "n_trail is not a known key"),
+    (["--profile", "paper"], "--profile is no longer an option: settings are key=value, here profile=paper"),
+    (["-o", "data.vip.path=/x.csv"], "here data.vip.path=/x.csv"),
+])
+def test_a_bad_override_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, args, message):
+    from vip.select_pilots import main
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as e:
+        main(args)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert e.value.code == 2 and len(lines) == 1, lines
+    assert lines[0].startswith("vip.select_pilots: error: ") and message in lines[0], lines[0]
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_a_bad_override_on_the_command_line_is_one_line_and_exit_2(tmp_path):
+    r = run(tmp_path, "confirm_top=0")
+    assert r.returncode == 2 and r.stderr.strip() == ("vip.select_pilots: error: confirm_top=0 is invalid: "
+                                                      "expected a whole number ≥ 1"), r.stderr[-2000:]
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_a_selection_registers_each_twin_with_the_spread_it_chose(tmp_path):
+    """`select` + `fidelity` on a zoo of three untrained networks at smoke size: each MARS twin
+    role gets a card whose spread is the one the report says was chosen, and the pilot config flies it."""
+    exp, store_args = store_at(tmp_path)
+    with mlflow.start_run(experiment_id=exp):
+        for seed, g in enumerate(GROUPS):
+            registry.log_torch(zoo_network(g, seed), f"vip-dl-mlp-{g}-w0.2-mars")
+    report = tmp_path / "reports" / "pilot_selection.md"
+    r = run(tmp_path, "stages=[select,fidelity]", "n_trials=1", "confirm_trials=1", "confirm_top=1",
+            "duration_s=2", "spreads=[1,0.5]", "jobs=1", f"report={report}", *store_args)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    text = report.read_text()
+    client = MlflowClient()
+    for g in GROUPS:
+        chosen = re.search(rf"^\| {g} \| MLP-\w-0\.2 \(`(\S+)` v(\d+), spread ([0-9.]+)\)", text, re.M)
+        assert chosen, text
+        card = twin_card(f"models:/vip-twin-{g}-mars@{g}_mars")
+        assert card == TwinCard(network=f"{chosen[1]}/{chosen[2]}", spread=float(chosen[3]))
+        assert build_policy(pilot_section(f"{g}_mars"), "pilot").spread == card.spread
+        assert str(client.get_model_version_by_alias(chosen[1], f"{g}_mars").version) == chosen[2]
+        assert re.search(rf"^\| {g}_mars \| twin \|", text, re.M)  # and its fidelity is reported
+    (run_,) = client.search_runs([client.get_experiment_by_name("training").experiment_id],
+                                 "tags.`vip.kind` = 'select_pilots'")
+    assert run_.data.params["stages"] == "select,fidelity" and run_.data.params["physics"] == "pyvip"
+    assert "[vip] report: " in r.stdout
