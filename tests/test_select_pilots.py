@@ -22,6 +22,7 @@ from vip.config import build_policy
 from vip.models.recurrent import build
 from vip.policies.dl import dl_policy
 from vip.policies.twin_card import TwinCard, TwinCardError, twin_card
+from vip.select_pilots import main
 from vip.twins.fidelity import GROUPS
 from vip.twins.fit import point_role
 
@@ -65,9 +66,11 @@ def test_the_spread_a_selection_chose_reaches_the_twin_pilot(store):
         assert pilot.stochastic and pilot.spread == spread
     tags = MlflowClient().get_model_version_by_alias("vip-twin-good-mars", "good_mars").tags
     assert set(tags) == {"network", "spread"}
-    # a number in the config is used as it is; a mean-suggesting network reads no card
+    # only `spread: null` reads the card: a number is used as it is, a zoo network has no card
     assert dl_policy("models:/vip-twin-good-mars@good_mars", stochastic=True, spread=0.5).spread == 0.5
-    assert dl_policy(f"models:/{mv.name}/{mv.version}").spread == 1.0
+    assert dl_policy(f"models:/{mv.name}/{mv.version}", stochastic=True).spread == 1.0
+    with pytest.raises(TwinCardError, match="field 'network' is missing"):
+        dl_policy(f"models:/{mv.name}/{mv.version}", stochastic=True, spread=None)
 
 
 BAD_CARDS = [({"network": "vip-dl-mlp-good-w0.2-mars/1"}, "field 'spread' is missing"),
@@ -119,8 +122,6 @@ def test_help_is_the_projects_page(tmp_path):
     (["-o", "data.vip.path=/x.csv"], "here data.vip.path=/x.csv"),
 ])
 def test_a_bad_override_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys, args, message):
-    from vip.select_pilots import main
-
     monkeypatch.chdir(tmp_path)
     with pytest.raises(SystemExit) as e:
         main(args)

@@ -15,10 +15,10 @@ pulse, and the mean of "start, hold or end a pulse" is a motion nobody makes. Th
 each trial's own generator (given in `reset`, taken in blocks of `NOISE_BLOCK` updates per trial),
 so a trial's actions do not depend on the batch it runs in. For a point-head network, or with
 `stochastic: false` (assistant configs), the output is the network's mean and no draw is made.
-`spread` scales the components' SDs (see DeflectionRegressor.sample). A twin pilot's config says
-`spread: null`: the spread on the twin card of its role version (vip.policies.twin_card), the one
-`vip.select_pilots` chose with the exemplar; a version without a valid card is a one-line
-`TwinCardError` naming the model and the field. A number in the config is used as it is.
+`spread` scales the components' SDs (see DeflectionRegressor.sample; default 1). A twin pilot's
+config says `spread: null`: the spread on the twin card of its role version
+(vip.policies.twin_card), the one `vip.select_pilots` chose with the exemplar; a version without
+a valid card is a one-line `TwinCardError` naming the model and the field.
 
 Config (`conf/pilot/*_mars.yaml`, `conf/assistant/*.yaml`):
     _target_: vip.policies.dl.dl_policy
@@ -113,10 +113,10 @@ def train_command_for(model: str) -> str:
 
 
 def dl_policy(model: str, name: str = "dl", train_command: str | None = None, stochastic: bool = False,
-              spread: float | None = None) -> DLPolicy:
+              spread: float | None = 1.0) -> DLPolicy:
     """Config target: load `model` from the registry (cached per process) and wrap it; with
-    `stochastic`, a mixture-head twin samples its actions at `spread`, which null reads from the
-    twin card (see the module docstring)."""
+    `stochastic`, a mixture-head twin samples its actions at `spread`; null: the one on the
+    model's twin card (see the module docstring)."""
     from vip.registry import load_torch
 
     hint = train_command or train_command_for(model)
