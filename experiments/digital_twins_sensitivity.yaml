@@ -3,7 +3,7 @@
 # suggestions): 6 twins × (solo, the 5 RL/imitation assistants, 3 DL assistants) × 11 rules,
 # 10 × 30-s trials per cell, crash predictor on, in an MLflow experiment of its own.
 #   python -m vip.run -m experiment=digital_twins_sensitivity        (make sensitivity)
-#   python -m vip.report study=sensitivity                            (figure + findings per rule)
+#   python -m vip.report        (figure + findings per rule in <out_dir>/sensitivity/; conf/report.yaml sensitivity_experiment)
 # Rules (conf/response/): τ = 0 (immediate); lagged and onset at τ = 0.1, 0.2, 0.4 s of pendulum
 # time; REF's queue rule at 60 and 20 frames/s; acceptance 0.5 and 1.0 at the default rule
 # (acceptance 0.8 at the default rule is the main grid). One factor at a time, not a full
