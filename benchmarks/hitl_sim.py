@@ -19,17 +19,17 @@ BUDGET_S = 300.0
 
 
 def main() -> None:
-    from vip.hitl_sim import simulate_study
+    from vip.hitl_sim import compose, simulate_study
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=None)
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args()
     root = args.out or tempfile.mkdtemp(prefix="vip-hitl-")
-    overrides = ["study=hitl_sim", f"study.out_dir={root}/sim", f"tracking.uri=sqlite:///{root}/mlflow.db",
+    overrides = [f"study.out_dir={root}/sim", f"tracking.uri=sqlite:///{root}/mlflow.db",
                  f"tracking.artifact_root={root}/artifacts", *args.overrides]
     t0 = time.perf_counter()
-    res = simulate_study(overrides, say=lambda m: None)
+    res = simulate_study(compose("hitl_sim", overrides), say=lambda m: None)
     wall = time.perf_counter() - t0
     print(f"hitl-sim, {len(res['participants'])} participants x 2 sessions + fine-tuning + report: "
           f"{wall:.1f} s (budget {BUDGET_S:.0f} s, ratio {wall / BUDGET_S:.2f})")

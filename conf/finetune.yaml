@@ -1,47 +1,25 @@
-# Fine-tune a study assistant on its session-1 coaching disagreements (see vip/finetune.py):
+# Fine-tune a study assistant on its session-1 coaching disagreements (vip/finetune.py, vip/finetuning/):
 #   python -m vip.finetune assistant=A data=outputs/human_ai [study=human_ai] [target=human]
+# `assistant=` and `data=` are this command's spellings of assistant_key and data_dir (vip.finetune).
 defaults:
   - physics: pyvip
   - tracking: local
   - study: human_ai
+  - finetuning: default          # the target, the fit's budget per kind, the solo flights (at the top level)
   - _self_
   - override hydra/help: finetune   # python -m vip.finetune --help (conf/hydra/help/finetune.yaml)
 
 assistant_key: ???             # `assistant=` on the command line: a key of study.assistants
 data_dir: ${study.out_dir}     # `data=` on the command line: the study's output folder
-target: model_flipped          # model_flipped: −model_action (REF's study notebook) | human: the person's input
-seed: 0
 tracking:
   experiment: ${study.name}    # the study's own experiment (human_ai; hitl_sim for make hitl-sim)
-
-bc:                            # rl: behaviour cloning of the SB3 actor toward the person's direction
-  optimizer: Adam              # REF: Adadelta lr 1e-5 with StepLR 0.7 (its updates were negligible)
-  learning_rate: 1.0e-4
-  epochs: 20
-  batch_size: 64
-airl:                          # sac_airl: further AIRL rounds on the samples (REF: 100 timesteps, fresh reward net)
-  learning_rate: 1.0e-4        # the generator's (REF set an attribute that had no effect)
-  timesteps: 2048
-  n_envs: 8
-  demo_batch_size: 64
-  gen_replay_buffer_capacity: 2048
-  n_disc_updates_per_round: 4
-  gen_train_timesteps: 256
-  env: {control_dt_s: 0.02, max_episode_steps: 1500, reset_theta_deg: 60.0, reset_omega_deg_s: 300.0}
-dl:                            # dl: supervised fine-tuning (REF: Huber, Adam, batch 16, lr grid 1e-3…1e-5)
-  learning_rate: 1.0e-4
-  epochs: 20
-  batch_size: 16
-pd:                            # pd: ridge refit of (kp, kd) toward the targets
-  ridge: 10.0                  # per sample, shrinkage toward the original gains (1.0 let disagreement-only data flip kd)
-evaluate:                      # before/after: the assistant flies solo in the engine
-  n_trials: 5
-  duration_s: 30.0
-  seed: 0
 
 hydra:
   run:
     dir: outputs/finetune/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
+  sweep:
+    dir: outputs/finetune-multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
+    subdir: ${hydra.job.num}
   job:
     chdir: false
   output_subdir: null

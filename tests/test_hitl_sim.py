@@ -34,9 +34,10 @@ def store(tmp_path_factory):
 def small_study(tmp_path_factory, store):
     """Two simulated participants, both sessions at 2 × 2 s per task: a real small study folder."""
     out = tmp_path_factory.mktemp("hitl") / "sim"
-    res = simulate_study(["study=hitl_sim", f"study.out_dir={out}", "study.trial_duration_s=2.0",
-                          "study.trials_per_task=2", "study.simulation.participants=2",
-                          "finetune.evaluate.n_trials=2", "finetune.evaluate.duration_s=10", "mlflow=true", *store], say=lambda m: None)
+    res = simulate_study(compose("hitl_sim", [f"study.out_dir={out}", "study.trial_duration_s=2.0",
+                                              "study.trials_per_task=2", "study.simulation.participants=2",
+                                              "finetune.evaluate.n_trials=2", "finetune.evaluate.duration_s=10",
+                                              "mlflow=true", *store]), say=lambda m: None)
     return out, res
 
 
@@ -162,9 +163,10 @@ def test_finetune_a_registered_torch_model(tmp_path, store):
     import torch
 
     from vip import registry, tracking
-    from vip.finetune import finetune, finetuned_policy_config, original_policy_config
+    from vip.finetuning.assistant import finetune
     from vip.models.mlp import MLPRegressor
     from vip.policies.dl import dl_policy
+    from vip.study_models import finetuned_policy_config, original_policy_config
 
     cfg = compose("finetune", ["study=hitl_sim", "assistant_key=D", f"data_dir={tmp_path}", *store,
                                "dl.epochs=30", "evaluate.n_trials=2", "evaluate.duration_s=5"])
@@ -208,7 +210,7 @@ def _register_sb3(algo, name):
 def test_finetune_sb3_assistants(tmp_path, store, kind, algo):
     """SAC/DDPG by behaviour cloning of the actor, SAC-AIRL by more AIRL rounds (small models)."""
     from vip import tracking
-    from vip.finetune import finetune
+    from vip.finetuning.assistant import finetune
     from vip.policies.rl import registered
 
     name = f"vip-rl-test-{kind}-{algo}"
@@ -233,9 +235,56 @@ def test_four_simulated_participants_at_paper_durations(tmp_path, store):
     """The study at its own sizes: every trial of every task, 6000 steps each (how long it takes:
     benchmarks/hitl_sim.py)."""
     out = tmp_path / "sim"
-    res = simulate_study(["study=hitl_sim", f"study.out_dir={out}", *store], say=print)
+    res = simulate_study(compose("hitl_sim", [f"study.out_dir={out}", *store]), say=print)
     assert res["participants"] == ["P01", "P02", "P03", "P04"]
     metas = [json.loads(p.read_text()) for p in out.glob("P0*/session*/*/trial_*.json")]
     assert len(metas) == 4 * 2 * 3 * 3
     assert all(m["n_steps"] == 6000 and m["clock"] == "FakeClock" and m["slip_s"] == 0.0 for m in metas)
     assert set(res["finetuned"]) == {"A", "B"} and all(f["alias"] == "hitl" for f in res["finetuned"].values())
+
+
+def test_the_finetune_command_fine_tunes_from_a_study_folder(small_study, store, tmp_path):
+    """`python -m vip.finetune assistant=A data=<folder>` (the README's spelling) through Hydra:
+    a new `hitl` version, the same one summary line fine-tuning prints inside the simulation."""
+    out, res = small_study
+    r = subprocess.run([sys.executable, "-m", "vip.finetune", "assistant=A", f"data={out}", "+study=hitl_sim",
+                        "evaluate.n_trials=1", "evaluate.duration_s=2", *store], cwd=tmp_path, env=ENV,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    n = int(res["finetuned"]["A"]["samples"])
+    assert f"[vip.finetune] A (pd): {n} samples from 1 people -> vip-pd-pd-soft v2 @hitl; solo crashes" in r.stdout
+
+
+def test_the_command_spellings_are_the_configs_keys():
+    from vip.finetune import hydra_overrides
+
+    assert hydra_overrides(["assistant=A", "data=outputs/x", "+study=hitl_sim", "dl.epochs=3", "-m"]) == [
+        "assistant_key=A", "data_dir=outputs/x", "study=hitl_sim", "dl.epochs=3", "-m"]
+
+
+@pytest.mark.parametrize("module, args, expected", [
+    ("vip.finetune", [], "assistant is required: expected assistant=<one of A, B, C, D, E>"),
+    ("vip.finetune", ["study=hitl_sim", "assistant=Z"], "assistant='Z' is not in study.assistants: expected one of A, B"),
+    ("vip.finetune", ["assistant=A", "target=person"], "target='person' is invalid: expected model_flipped or human"),
+    ("vip.finetune", ["assistant=A", "bc.epoch=3"], "bc.epoch is not a known key: expected one of optimizer"),
+    ("vip.finetune", ["assistant=A", "study=human"], "Could not find 'study/human'; available options in 'study'"),
+    ("vip.hitl_sim", ["study.simulation.participant=2"], "study.simulation.participant is not a known key"),
+    ("vip.hitl_sim", ["finetune.evaluate.trials=2"], "finetune.evaluate.trials is not a known key"),
+    ("vip.hitl_sim", ["execute=sometimes"], "execute='sometimes' is invalid: expected one of human, lagged, onset, ref"),
+    ("vip.hitl_sim", ["study=human_ai"], "study=human_ai has no study.simulation"),
+    ("vip.hitl_sim", ["finetune.target=person"], "target='person' is invalid"),
+])
+def test_a_bad_command_line_is_one_line_before_anything_runs(tmp_path, module, args, expected):
+    r = subprocess.run([sys.executable, "-m", module, *args], cwd=tmp_path, env=ENV, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 2, r.stderr[-2000:]
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{module}: error: ") and expected in lines[0], r.stderr
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_there_is_a_fit_for_every_kind_a_config_may_choose():
+    from vip.finetuning.config import KINDS
+    from vip.finetuning.fits import FITS
+
+    assert set(FITS) == set(KINDS)

@@ -1,15 +1,15 @@
 """The whole two-session study without people (`python -m vip.hitl_sim`, `make hitl-sim`).
 
     python -m vip.hitl_sim [study=hitl_sim] [study.simulation.participants=4] [study.trial_duration_s=30]
-                           [finetune.evaluate.n_trials=5 ...]   (overrides of conf/finetune.yaml)
+                           [finetune.evaluate.n_trials=5 ...]   (conf/hitl_sim.yaml)
 
 For each simulated participant a synthetic person (`study.simulation.people`, a pilot config such
 as `vip.data.synthetic.human_pilot`) holds the joystick (`vip.play.input.PolicyInput`) through the
 same code path a person uses: `vip.play.protocol.SessionRunner`, the real-time loop on a
 simulated clock, the headless pygame display and the pygame event queue (prompts answered by
-synthetic SPACE presses). Order: everyone's session 1 → `vip.finetune` for every assistant that
-was coached → everyone's session 2 → a survey answered from the person's own results (impact and
-trust rise with the crash reduction the arrows brought) → `vip.study_report.human_ai_report`.
+synthetic SPACE presses). Order: everyone's session 1 → `vip.finetuning` for every assistant that
+session 2 flies → everyone's session 2 → a survey answered from the person's own results (impact
+and trust rise with the crash reduction the arrows brought) → `vip.study_report.human_ai_report`.
 """
 from __future__ import annotations
 
@@ -18,61 +18,94 @@ import shutil
 import sys
 import time
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Mapping
 
+# before pygame is imported (by vip.play): no window, no sound card, no greeting banner
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+
+import hydra  # noqa: E402
+import pygame  # noqa: E402
+import torch  # noqa: E402
+from hydra import compose as hydra_compose  # noqa: E402
+from hydra import initialize_config_dir  # noqa: E402
+from hydra.core.global_hydra import GlobalHydra  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+
+from vip.cli import fail, run_app  # noqa: E402
+from vip.config import ConfigError, build_policy, to_container  # noqa: E402
+from vip.finetuning.assistant import finetune  # noqa: E402
+from vip.finetuning.config import check as check_finetune  # noqa: E402
+from vip.play import store  # noqa: E402
+from vip.play.app import merged_display  # noqa: E402
+from vip.play.clock import FakeClock  # noqa: E402
+from vip.play.display import Display, DisplayParams  # noqa: E402
+from vip.play.events import ScriptedEvents  # noqa: E402
+from vip.play.input import PolicyInput  # noqa: E402
+from vip.play.protocol import Devices, SessionRunner, assistant_key  # noqa: E402
+from vip.play.realtime import TrialSpec, rule_from  # noqa: E402
+from vip.play.survey import assisted_tasks, run_survey, scripted  # noqa: E402
+from vip.play.tracking import task_logger  # noqa: E402
+from vip.registry import ModelNotRegistered, RegistryUnavailable  # noqa: E402
+from vip.study_report import human_ai_report  # noqa: E402
+from vip.tracking import StoreUnreachable  # noqa: E402
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 
 
 def compose(config_name: str, overrides: list[str]) -> dict:
-    from hydra import compose as _compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from vip.config import to_container
-
+    """conf/<config_name>.yaml with `overrides`, as a plain dict: what the command line would run
+    (tests and benchmarks call `simulate_study(compose("hitl_sim", [...]))`)."""
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            return to_container(_compose(config_name=config_name, overrides=overrides))
+            return to_container(hydra_compose(config_name=config_name, overrides=overrides))
     finally:
         GlobalHydra.instance().clear()
 
 
-def split_study(overrides: list[str]) -> tuple[str, list[str]]:
-    study, rest = "hitl_sim", []
-    for o in overrides:
-        if o.startswith(("study=", "+study=")):
-            study = o.split("=", 1)[1]
-        else:
-            rest.append(o)
-    return study, rest
+def finetune_config(cfg: Mapping, key: str) -> dict:
+    """The config `vip.finetuning.assistant.finetune` takes for assistant `key`: the `finetune`
+    section with the study, its physics and store, and the study's folder as the coaching data."""
+    return {**cfg["finetune"], "study": cfg["study"], "physics": cfg["physics"], "tracking": cfg["tracking"],
+            "data_dir": str(cfg["study"]["out_dir"]), "assistant_key": key}
 
 
-def _devices(cfg: Mapping, participant_index: int, display):
-    from vip.config import build_policy
-    from vip.play.clock import FakeClock
-    from vip.play.events import ScriptedEvents
-    from vip.play.input import PolicyInput
-    from vip.play.protocol import Devices
+def study_plan(cfg: Mapping) -> tuple[list[str], list[str]]:
+    """(participants, the assistants to fine-tune between the sessions). Raises ConfigError (one
+    line) before anything runs for a bad `execute` or `follow` setting, an assistant of session 2
+    that nobody coaches in session 1, or one that cannot be fine-tuned."""
+    study = cfg["study"]
+    try:
+        TrialSpec(**rule_from(cfg))
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
+    participants = list(study["assignment"])[: int(study["simulation"]["participants"])]
+    coached = {assistant_key(study, p, 1) for p in participants}
+    needed = sorted({assistant_key(study, p, 2) for p in participants})
+    for key in needed:
+        if key not in coached:
+            raise ConfigError(f"assistant {key} is used in session 2 but nobody coached it in session 1")
+        check_finetune(finetune_config(cfg, key))
+    return participants, needed
 
+
+def synthetic_devices(cfg: Mapping, participant_index: int, display: Display | None) -> Devices:
+    """The devices of one simulated participant: their synthetic person on the joystick, a
+    simulated clock (frames late by up to `clock_overshoot_s`), prompts answered by SPACE presses."""
     sim = cfg["study"]["simulation"]
     people = sim["people"]
     pilot = build_policy(people[participant_index % len(people)], "study.simulation.people")
     inp = cfg["input"]
-    human = PolicyInput(pilot, **{k: float(inp[k]) for k in ("cue_deflection", "dead_zone") if k in inp})
-    clock = FakeClock(overshoot_s=float(sim.get("clock_overshoot_s", 0.0)), seed=participant_index)
-    return Devices(human=human, clock=clock, events=ScriptedEvents(None, prompt_delay_s=0.3), display=display)
+    human = PolicyInput(pilot, cue_deflection=float(inp["cue_deflection"]), dead_zone=float(inp["dead_zone"]))
+    clock = FakeClock(overshoot_s=float(sim["clock_overshoot_s"]), seed=participant_index)
+    events = ScriptedEvents(None, prompt_delay_s=float(sim["prompt_delay_s"]))
+    return Devices(human=human, clock=clock, events=events, display=display)
 
 
 def survey_answers(out_dir: Path, study: Mapping, participant: str) -> list[str]:
     """A simulated person's answers: impact/trust from the crash change the arrows brought."""
-    from vip.play import store
-    from vip.play.survey import assisted_tasks
-
     def crashes(session, task):
         _, metas = store.load_task(store.task_dir(out_dir, participant, session, task))
         return sum(m["crashes"] for m in metas)
@@ -89,65 +122,34 @@ def survey_answers(out_dir: Path, study: Mapping, participant: str) -> list[str]
     return answers
 
 
-def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
-    import torch
-
-    from vip.finetune import finetune
-    from vip.play import store
-    from vip.play.protocol import SessionRunner, assistant_key
-    from vip.play.realtime import TrialSpec, rule_from
-    from vip.play.survey import run_survey, scripted
-    from vip.study_report import human_ai_report
-
+def simulate_study(cfg: Mapping, say: Callable[[str], None] = print) -> dict:
+    """Both sessions of every simulated participant, the fine-tuning between them, the surveys
+    and the study report, for the composed conf/hitl_sim.yaml; writes <study.out_dir>/hitl_sim.json."""
+    participants, needed = study_plan(cfg)
     torch.set_num_threads(1)
-    study_name, rest = split_study(list(overrides or []))
-    ft_rest = [o[len("finetune."):] for o in rest if o.startswith("finetune.")]
-    rest = [o for o in rest if not o.startswith("finetune.")]
     t0 = time.perf_counter()
-    cfg = compose("play", [f"+study={study_name}", "clock=fake", "prompts=true", "pause_on_crash=false",
-                           "headless=true"] + rest)
     study, sim = cfg["study"], cfg["study"]["simulation"]
-    TrialSpec(**rule_from(cfg))  # a bad `execute` or `follow` setting fails before anything runs
-    cfg["fps"] = float(sim.get("fps", cfg["fps"]))
     out_dir = Path(study["out_dir"])
-    if sim.get("fresh", True) and out_dir.exists():
+    if sim["fresh"] and out_dir.exists():
         shutil.rmtree(out_dir)
-    participants = list(study["assignment"])[: int(sim["participants"])]
     display = None
-    if sim.get("render", True):
-        import pygame
-
-        from vip.play.app import merged_display
-        from vip.play.display import Display, DisplayParams
-
+    if sim["render"]:
         pygame.init()
         display = Display(DisplayParams(**merged_display(cfg)))
+    on_task_done = task_logger(cfg) if cfg["mlflow"] else None
     timings = {}
-    on_task_done = None
-    if cfg.get("mlflow"):
-        from vip.play.tracking import task_logger
-
-        on_task_done = task_logger(cfg)
 
     def run_session(session: int) -> None:
         t = time.perf_counter()
         for i, p in enumerate(participants):
-            SessionRunner(cfg, p, session, _devices(cfg, i, display), on_task_done=on_task_done,
+            SessionRunner(cfg, p, session, synthetic_devices(cfg, i, display), on_task_done=on_task_done,
                           say=lambda _m: None).run()
             say(f"[vip.hitl_sim] {p} session {session} done ({time.perf_counter() - t:.1f} s)")
         timings[f"session{session}_s"] = time.perf_counter() - t
 
     run_session(1)
     t = time.perf_counter()
-    coached = sorted({assistant_key(study, p, 1) for p in participants})
-    needed = sorted({assistant_key(study, p, 2) for p in participants})
-    finetuned = {}
-    ft_overrides = [f"study={study_name}", f"data_dir={out_dir}"] + [
-        o for o in rest if o.startswith(("tracking.", "physics", "study."))] + ft_rest
-    for key in needed:
-        if key not in coached:
-            raise ValueError(f"assistant {key} is used in session 2 but nobody coached it in session 1")
-        finetuned[key] = finetune(compose("finetune", ft_overrides + [f"assistant_key={key}"]))
+    finetuned = {key: finetune(finetune_config(cfg, key)) for key in needed}
     timings["finetune_s"] = time.perf_counter() - t
     run_session(2)
     for p in participants:
@@ -164,20 +166,26 @@ def simulate_study(overrides: list[str] | None = None, say=print) -> dict:
             "out_dir": str(out_dir)}
 
 
-def main(argv: list[str] | None = None) -> None:
-    from vip.cli import HELP_FLAGS, app_help
-    from vip.config import ConfigError
-    from vip.registry import ModelNotRegistered
+def validate(cfg: DictConfig) -> tuple[list[str], list[str]]:
+    if OmegaConf.select(cfg, "study.simulation") is None:
+        raise ConfigError(f"study={cfg.study.name} has no study.simulation (who plays each participant): "
+                          "expected a study to simulate, e.g. study=hitl_sim")
+    return study_plan(to_container(cfg))
 
-    argv = sys.argv[1:] if argv is None else argv
-    if any(a in HELP_FLAGS for a in argv):
-        print(app_help(__doc__, CONF_DIR, "play", help_name="hitl_sim"))
-        return
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="hitl_sim")
+def _hydra_main(cfg: DictConfig) -> dict:
     try:
-        simulate_study(argv)
-    except (ConfigError, ValueError, ModelNotRegistered) as e:
-        print(f"vip.hitl_sim: error: {e}", file=sys.stderr)
-        raise SystemExit(2)
+        return simulate_study(to_container(cfg))
+    except (ValueError, ModelNotRegistered, RegistryUnavailable, StoreUnreachable) as e:
+        fail("vip.hitl_sim", str(e))
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    # `+study=` is how vip.play adds a study; here it is in the defaults list already
+    argv = [a.replace("+study=", "study=", 1) if a.startswith("+study=") else a for a in argv]
+    run_app("vip.hitl_sim", CONF_DIR, "hitl_sim", _hydra_main, validate, argv, cells=None)
 
 
 if __name__ == "__main__":

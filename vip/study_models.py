@@ -1,6 +1,6 @@
 """Which registered model a study assistant is, and its original and fine-tuned policy configs.
 
-Shared by the human-subject protocol (vip.play) and fine-tuning (vip.finetune), so it lives below both."""
+Shared by the human-subject protocol (vip.play) and fine-tuning (vip.finetuning), so it lives below both."""
 from __future__ import annotations
 
 from typing import Mapping
@@ -32,7 +32,7 @@ def finetuned_policy_config(entry: Mapping, alias: str = ALIAS) -> dict:
     pol = dict(entry["policy"])
     uri = f"models:/{registered_name(entry)}@{alias}"
     if entry.get("kind") == "pd":
-        return {"name": f"{pol.get('name', 'pd')}_{alias}", "_target_": "vip.finetune.registered_pd", "model": uri,
+        return {"name": f"{pol.get('name', 'pd')}_{alias}", "_target_": "vip.policies.pd_registry.registered_pd", "model": uri,
                 "sample_rate_hz": pol.get("sample_rate_hz", 50.0)}
     pol["model"] = uri
     pol["name"] = f"{pol.get('name', 'assistant')}_{alias}"

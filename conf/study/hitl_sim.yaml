@@ -52,4 +52,5 @@ simulation:
   fps: 20                      # rendered frames per simulated second (headless)
   render: true                 # draw every frame with the SDL dummy driver (false: no display at all)
   clock_overshoot_s: 0.01      # each simulated frame sleep overshoots by U(0, this): slow frames
+  prompt_delay_s: 0.3          # a "Press space" prompt is answered this long (simulated s) after it shows
   fresh: true                  # delete out_dir first

@@ -89,16 +89,3 @@ def load_task(folder: Path) -> tuple[pd.DataFrame, list[dict]]:
         metas.append(read_json(meta_path))
     frame = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=list(COLUMNS))
     return frame, metas
-
-
-def load_disagreements(folder: Path) -> dict:
-    """Coaching samples of every finished trial of a task folder, concatenated."""
-    parts = [np.load(p) for p in sorted(Path(folder).glob("trial_*_disagreements.npz"))
-             if trial_done(folder, int(p.stem.split("_")[1]))]
-    if not parts:
-        return {"window": np.zeros((0, 1, 4)), "model_action": np.zeros(0), "human_action": np.zeros(0)}
-    shapes = {p["window"].shape[1:] for p in parts if len(p["window"])}
-    if len(shapes) > 1:
-        raise ValueError(f"{folder}: coaching windows of different shapes {sorted(shapes)}")
-    nonempty = [p for p in parts if len(p["window"])] or parts[:1]
-    return {k: np.concatenate([p[k] for p in nonempty]) for k in ("window", "model_action", "human_action")}

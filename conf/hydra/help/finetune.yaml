@@ -1,8 +1,8 @@
-# `python -m vip.finetune --help` (selected in conf/finetune.yaml, printed by vip.cli.app_help:
-# vip.finetune composes its config itself). No "$" in the text.
+# `python -m vip.finetune --help` (selected in conf/finetune.yaml). No "$" in the text: Hydra
+# fills $-names (string.Template).
 app_name: vip.finetune
 header: "vip.finetune: fine-tune a study assistant on its session-1 coaching disagreements"
-footer: "Any key of conf/finetune.yaml: key=value."
+footer: "The composed config: --cfg job. Hydra's own flags: --hydra-help."
 template: |-
   ${hydra.help.header}
 
@@ -14,15 +14,17 @@ template: |-
   Usage: python -m vip.finetune assistant=A data=outputs/human_ai [study=human_ai] [target=human]
 
   Config groups (group=option, conf/<group>/<option>.yaml):
-    study      human_ai (default) | hitl_sim
-    physics    pyvip (default) | mars | mars_device
-    tracking   local (default) | server (VIP_TRACKING_URI)
+    study       human_ai (default) | hitl_sim
+    physics     pyvip (default) | mars | mars_device
+    tracking    local (default) | server (VIP_TRACKING_URI)
+    finetuning  default (the target, the fit's budget per kind, the solo flights; keys at the top level)
 
   Key overrides:
-    assistant=A           a key of study.assistants (required)
-    data=outputs/human_ai the study's output folder (default: study.out_dir)
+    assistant=A           a key of study.assistants (required; the config's assistant_key)
+    data=outputs/human_ai the study's output folder (default: study.out_dir; the config's data_dir)
     target=model_flipped  model_flipped: −model action (REF) | human: the person's input
     bc.epochs=20 dl.learning_rate=1e-4   the fit's budget per kind (bc, airl, dl, pd)
+    evaluate.n_trials=5   the solo flights before and after
 
   Examples:
     python -m vip.finetune assistant=A data=outputs/human_ai

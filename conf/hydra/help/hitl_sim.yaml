@@ -1,8 +1,8 @@
-# `python -m vip.hitl_sim --help` (printed by vip.cli.app_help: vip.hitl_sim composes
-# conf/play.yaml and conf/finetune.yaml itself). No "$" in the text.
+# `python -m vip.hitl_sim --help` (selected in conf/hitl_sim.yaml). No "$" in the text: Hydra
+# fills $-names (string.Template).
 app_name: vip.hitl_sim
 header: "vip.hitl_sim: the whole two-session human-subject study with synthetic people, headless"
-footer: "Any key of conf/play.yaml: key=value; of conf/finetune.yaml: finetune.key=value."
+footer: "Any key of conf/play.yaml: key=value; of conf/finetuning/default.yaml: finetune.key=value. The composed config: --cfg job."
 template: |-
   ${hydra.help.header}
 
@@ -14,7 +14,8 @@ template: |-
   Usage: python -m vip.hitl_sim [study=hitl_sim] [key=value ...]
 
   Config groups (group=option, conf/<group>/<option>.yaml):
-    study      hitl_sim (default: two PD assistants, no training needed) | human_ai
+    study      hitl_sim (default: two PD assistants, no training needed; a study needs a
+               study.simulation section, who plays each participant)
     physics    pyvip (default) | mars | mars_device
     tracking   local (default) | server (VIP_TRACKING_URI)
 
@@ -22,7 +23,8 @@ template: |-
     study.simulation.participants=4   how many synthetic participants
     study.trial_duration_s=30 study.trials_per_task=3   the length of each session
     study.out_dir=outputs/hitl_sim    where trials and the report go
-    finetune.evaluate.n_trials=5      overrides of conf/finetune.yaml
+    execute=ref                       how the synthetic people follow arrows (conf/play.yaml)
+    finetune.evaluate.n_trials=5      the fine-tuning's settings (conf/finetuning/default.yaml)
 
   Examples:
     python -m vip.hitl_sim study.simulation.participants=2 study.trial_duration_s=5
