@@ -37,7 +37,7 @@ def fail(prog: str, message: str) -> None:
 
 def exit_on_failed_jobs(prog: str) -> None:
     """After a multirun: exit 1 with a summary line if any job's run ended FAILED."""
-    from vip.tracking import LAST_SWEEP
+    from vip.tracking import LAST_SWEEP  # lazy: mlflow, as in run_app
 
     counts = LAST_SWEEP.get("counts", {})
     failed = counts.get("FAILED", 0)
@@ -128,6 +128,8 @@ def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[],
     `--help` is Hydra's, or `app_help` when Hydra could not compose the config to show it (a
     required group unset). Every tracking server the jobs name must answer before anything runs
     (`vip.tracking.check_reachable`). `cells`: see `preflight`."""
+    # lazy: vip.tracking loads mlflow (~2.5 s); vip.report imports this module for `fail`, and its
+    # --help and study= reports need no store
     from vip import tracking
 
     argv = sys.argv[1:] if argv is None else argv

@@ -37,8 +37,12 @@ from omegaconf import DictConfig  # noqa: E402
 from vip import figures, metrics, sensitivity  # noqa: E402
 from vip import paper_agreement as pa  # noqa: E402
 from vip import profile_agreement  # noqa: E402
+from vip.cli import fail  # noqa: E402
 from vip.config import to_container  # noqa: E402
+from vip.data.calibration import deflection_probabilities, plot_probabilities  # noqa: E402
 from vip.differences import TABLE_METRICS, first_trials, ranking, table3, trials_per_cell  # noqa: E402
+from vip.plots import phase_plot  # noqa: E402
+from vip.study_report import human_ai_report  # noqa: E402
 from vip.tables import latex, markdown  # noqa: E402
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
@@ -100,7 +104,7 @@ def one_rule(cells: pd.DataFrame) -> tuple[pd.DataFrame, str]:
 def solo_checks(cells: pd.DataFrame) -> dict[str, str]:
     """assistant → "pass" | "fail" for the assistants whose registered model records a solo check
     (RL and imitation assistants); a model that cannot fly alone is marked, never silently ranked."""
-    from vip import registry
+    from vip import registry  # lazy: mlflow (~2.5 s); --help and study= reports never load it
 
     out = {}
     for a, model in dict(zip(cells["assistant"], cells["assistant_model"])).items():
@@ -117,7 +121,7 @@ def solo_checks(cells: pd.DataFrame) -> dict[str, str]:
 
 def per_trial_table(cells: pd.DataFrame) -> pd.DataFrame:
     """One row per (cell, trial): the per-trial metrics artifact of every cell run."""
-    from vip.baseline import read_per_trial
+    from vip.baseline import read_per_trial  # lazy: mlflow, as in solo_checks
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient()
@@ -248,8 +252,6 @@ def trial_log(run_id: str) -> pd.DataFrame:
 
 def phase_plots(cells: pd.DataFrame, rank: pd.DataFrame, out: Path) -> list[Path]:
     """Per pilot: solo vs the best-ranked assistant that flew with it (first seed)."""
-    from vip.plots import phase_plot
-
     paths = []
     for pilot, g in cells.groupby("pilot"):
         seed = g["seed"].min()
@@ -293,8 +295,6 @@ def deflection_traces(cells: pd.DataFrame, assistants: list[str], person: str, o
 
 
 def probability_figure(cells: pd.DataFrame, out: Path) -> Path | None:
-    from vip.data.calibration import deflection_probabilities, plot_probabilities
-
     solo = cells[cells["assistant"] == "none"]
     if solo.empty:
         return None
@@ -308,7 +308,7 @@ def build(cfg: dict) -> dict:
     """Collect, compute and write every table and figure; returns the paths written."""
     import mlflow
 
-    from vip import tracking
+    from vip import tracking  # lazy: mlflow, as in solo_checks
 
     tracking.prepare_store(cfg["tracking"])
     compare_to = cfg.get("compare_to")
@@ -525,9 +525,6 @@ def _hydra_main(cfg: DictConfig):
     c = to_container(cfg)
     study = c.get("study")
     if study:  # `study=<conf/study option>`: that study's report, from the trial files in its out_dir
-        from vip.cli import fail
-        from vip.study_report import human_ai_report
-
         root = Path(str(study["out_dir"]))
         expected = "expected the folder a study's sessions wrote (vip.play +study=..., vip.hitl_sim)"
         if not root.is_dir():
@@ -537,8 +534,6 @@ def _hydra_main(cfg: DictConfig):
         except ValueError as e:
             fail("vip.report", f"study.out_dir={str(root)!r} is invalid: {e}; {expected}")
     if c.get("compare_to"):  # checked before any work, so a wrong folder costs nothing
-        from vip.cli import fail
-
         try:
             profile_agreement.read_table3(c["compare_to"])
         except (FileNotFoundError, ValueError) as e:

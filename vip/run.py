@@ -27,9 +27,14 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from vip import metrics, registry, tracking
+from vip.baseline import fill_differences
 from vip.cli import fail, run_app
 from vip.config import (RunConfig, build_policy, cell_overrides, group_choices, group_members, to_container,
                         validate)
+from vip.registry import parse, resolved_models
+from vip.sensitivity import rule_label
+from vip.sim.engine import CrashGate, simulate_cells
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 MODEL_ROLES = ("pilot", "assistant", "crash_predictor")  # the config sections that may name a registered model
@@ -41,8 +46,6 @@ def semantic_config(c: dict) -> dict:
     twin's network and sampling spread) it resolves to now — re-selected twins or retrained
     assistants change the key, so their cells rerun instead of reusing another model's numbers.
     Needs the cell's tracking store to be current (`tracking.prepare_store`)."""
-    from vip.registry import resolved_models
-
     s = {k: c[k] for k in ("physics", "trial", *MODEL_ROLES)}
     for role in MODEL_ROLES:
         s[role] = key_view(s[role], role, c.get("profile"))
@@ -58,8 +61,6 @@ def key_view(section: dict, role: str, profile: str | None) -> dict:
     prefix, `vip-crash-gru`). The spelling carries nothing the key needs (the version a
     `models:/` reference resolves to is added to the key), and the old one keeps the keys of the
     cells a store already holds, so a rerun skips them instead of adding a second run per cell."""
-    from vip.registry import parse
-
     model = section.get("model") if isinstance(section, dict) else None
     if not profile or not isinstance(model, str) or not model.startswith("models:/"):
         return section
@@ -71,8 +72,6 @@ def key_view(section: dict, role: str, profile: str | None) -> dict:
 
 def baseline_key(semantic: dict) -> str:
     """Cells sharing physics, trial parameters and pilot pair trial by trial with one solo baseline."""
-    from vip import tracking
-
     return tracking.resume_key({k: semantic[k] for k in ("physics", "trial", "pilot")})
 
 
@@ -84,8 +83,6 @@ def build_cell(rc: RunConfig):
 
 def build_gate(rc: RunConfig):
     """The cell's crash gate (predictor + thresholds), or None without a predictor."""
-    from vip.sim.engine import CrashGate
-
     spec = rc.crash_predictor
     if spec.target is None:
         return None
@@ -107,8 +104,6 @@ def simulate_group(rcs: list[RunConfig]):
     instance serves every cell that uses it (so the engine evaluates it once per update for all
     their rows); the crash gate is built once. Returns (one TrialLog per cell, {"time_build_s",
     "time_simulate_s"} of the whole call)."""
-    from vip.sim.engine import simulate_cells
-
     first = rcs[0]
     for rc in rcs[1:]:
         if (rc.physics, rc.trial, rc.crash_predictor) != (first.physics, first.trial, first.crash_predictor):
@@ -135,8 +130,6 @@ def simulate_group(rcs: list[RunConfig]):
 
 def cell_metrics(log):
     """(long frame, per-trial metrics, aggregates, seconds it took) of one cell's log."""
-    from vip import metrics
-
     t = time.perf_counter()
     frame = log.to_frame()
     per_trial = metrics.per_trial(frame)
@@ -167,9 +160,6 @@ class Cell:
 
 def prepare_cell(cfg: DictConfig) -> Cell:
     """Validate a cell's composed config and derive its resume key, baseline key and run name."""
-    from vip import tracking
-    from vip.registry import resolved_models
-
     rc = validate(cfg)
     container = to_container(cfg)  # resolved once, without the hydra node
     tracking.prepare_store(rc.tracking)  # the registry the cell's models resolve in
@@ -220,8 +210,6 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     and a group's cells also log `group_time_prepare_s` (composing and validating its configs).
     Returns {run name: aggregates | {"skipped": run id} | {"failed": error}}."""
     from mlflow.tracking import MlflowClient
-
-    from vip import tracking
 
     exp_id = tracking.prepare_store(cells[0].rc.tracking)  # the cells of a group share `tracking`
     parent = os.environ.get(tracking.PARENT_ENV)
@@ -284,8 +272,6 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             results[cell.name] = _fail(client, cell, e)
             errors.append(e)
     if logs:
-        from vip.baseline import fill_differences
-
         for key in dict.fromkeys(c.baseline for c in todo):
             try:
                 fill_differences(exp_id, key)
@@ -303,9 +289,6 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
     from mlflow.entities import Param
     from mlflow.tracking.context import registry as context_registry
     from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
-
-    from vip import tracking
-    from vip.sensitivity import rule_label
 
     rc = cell.rc
     tags = {
@@ -363,7 +346,7 @@ def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timing
         if tracking_cfg.get("log_trials", True):
             log.save(tmp / "trials.parquet")
         if tracking_cfg.get("log_plots", True):
-            from vip.plots import phase_plot
+            from vip.plots import phase_plot  # lazy: matplotlib (~1 s), only for cells that plot
 
             phase_plot(frame, tmp / "phase_plot.png",
                        title=f"{cfg.pilot.name} / {cfg.assistant.name} (seed {cfg.trial.seed})")
@@ -395,8 +378,6 @@ class ModelCheck:
         """Fail before anything runs if a named model is not in the registry (or is pickled)."""
         if not self.refs or self.tracking is None:
             return
-        from vip import registry, tracking
-
         try:
             tracking.prepare_store(self.tracking)
             for model, hint in self.refs.items():
@@ -407,8 +388,6 @@ class ModelCheck:
 
 def _with_profile(command: str | None, model: str) -> str | None:
     """A `vip.train` command for a model named by a profile's alias, with that profile."""
-    from vip.registry import parse
-
     alias = parse(model)[1]
     if command and command.startswith("python -m vip.train") and alias in ("quick", "paper") \
             and "profile=" not in command:

@@ -19,7 +19,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from vip import metrics
+from vip import figures, metrics
+from vip import paper_agreement as pa
+from vip.differences import table3
+from vip.tables import markdown
 
 RULE_COLUMNS = ("follow", "reaction_delay_s", "ref_frame_rate_hz", "acceptance_prob")
 PARAM_KEYS = {c: f"trial.{c}" for c in RULE_COLUMNS}  # MLflow params of a cell run
@@ -118,7 +121,6 @@ def figure(diffs: pd.DataFrame, path: Path) -> Path | None:
     groups = panels(diffs)
     if not groups:
         return None
-    from vip import figures
 
     assistants = sorted(diffs["assistant"].unique())
     styles = dict(zip(assistants, figures.series_styles(len(assistants))))
@@ -146,9 +148,6 @@ def figure(diffs: pd.DataFrame, path: Path) -> Path | None:
 def findings_by_rule(trials: pd.DataFrame, families: dict[str, str], alpha: float, alike_within: float) -> pd.DataFrame:
     """The paper's findings (vip.paper_agreement) re-tested under each rule: one row per finding,
     one column per rule, each entry the verdict (holds / does not hold / not run)."""
-    from vip import paper_agreement as pa
-    from vip.differences import table3
-
     t = trials if "rule" in trials.columns else with_rules(trials)
     cols = {}
     for rule, g in t.groupby("rule", sort=False):
@@ -164,9 +163,6 @@ def findings_by_rule(trials: pd.DataFrame, families: dict[str, str], alpha: floa
 
 def _crash_signs(trials: pd.DataFrame, alpha: float) -> str:
     """'k/n' crash cells of the paper's Table 3 with the paper's sign (vip.paper_agreement's rule)."""
-    from vip import paper_agreement as pa
-    from vip.differences import table3
-
     cells = pa.sign_agreement(table3(trials), alpha)
     done = cells[cells["metric"] == "crashes"]["match"].dropna()
     return f"{int(done.sum())}/{len(done)}"
@@ -175,8 +171,6 @@ def _crash_signs(trials: pd.DataFrame, alpha: float) -> str:
 def write(trials: pd.DataFrame, families: dict[str, str], alpha: float, alike_within: float, out: Path) -> dict:
     """sensitivity_crashes.csv/.md (crash difference per rule × assistant), sensitivity_findings.csv/.md
     (which findings hold under which rule) and sensitivity_crashes.png."""
-    from vip.tables import markdown
-
     out.mkdir(parents=True, exist_ok=True)
     t = with_rules(trials)
     diffs = crash_differences(t)

@@ -13,15 +13,17 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from vip import metrics
+from vip.data.synthetic import population_pilot
+from vip.policies.dl import DLPolicy
+from vip.sim.engine import TrialParams, simulate
+
 FEATURES = ("crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean_abs_omega_deg_s",
             "sd_omega_deg_s", "rms_omega_deg_s", "mean_abs_d")
 
 
 def fly(policy, physics, n_trials: int, duration_s: float, seed: int) -> dict:
     """Solo metrics of one pilot (crashes summed over the trials, the rest averaged)."""
-    from vip import metrics
-    from vip.sim.engine import TrialParams, simulate
-
     log = simulate(physics, TrialParams(n_trials=n_trials, duration_s=duration_s, seed=seed), policy)
     per = metrics.per_trial(log.to_frame())
     return {k: float(per[k].sum() if k == "crashes" else per[k].mean()) for k in FEATURES}
@@ -29,10 +31,6 @@ def fly(policy, physics, n_trials: int, duration_s: float, seed: int) -> dict:
 
 def fly_people(people, physics, n_trials: int, duration_s: float, seed: int, rate_hz: float = 50.0) -> pd.DataFrame:
     """Per-person solo metrics of synthetic people (one batch: n_trials trials per person)."""
-    from vip import metrics
-    from vip.data.synthetic import population_pilot
-    from vip.sim.engine import TrialParams, simulate
-
     pilot = population_pilot(people, trials_per_person=n_trials, sample_rate_hz=rate_hz)
     log = simulate(physics, TrialParams(n_trials=n_trials * len(people), duration_s=duration_s, seed=seed), pilot)
     per = metrics.per_trial(log.to_frame())
@@ -44,8 +42,6 @@ def fly_people(people, physics, n_trials: int, duration_s: float, seed: int, rat
 def fly_twin(module, name: str, spread: float, physics, n_trials: int, duration_s: float, seed: int) -> dict:
     """One DL network flown as a sampling twin at `spread` (one torch thread: workers share cores)."""
     import torch
-
-    from vip.policies.dl import DLPolicy
 
     torch.set_num_threads(1)
     return fly(DLPolicy(module, name, stochastic=True, spread=spread), physics, n_trials, duration_s, seed)

@@ -17,6 +17,7 @@ def registered_name(entry: Mapping) -> str:
         return str(entry["registered_name"])
     pol = entry["policy"]
     if pol.get("model"):
+        # lazy: vip.registry loads mlflow (~2.5 s); vip.play imports this module, --help included
         from vip.registry import parse
 
         return parse(str(pol["model"]))[0]
@@ -47,7 +48,7 @@ def original_policy_config(entry: Mapping) -> dict:
     uri = pol.get("model")
     if not uri:
         return pol
-    from vip.registry import parse
+    from vip.registry import parse  # lazy: mlflow, as in registered_name
 
     name, alias, version = parse(str(uri))
     if alias is None and version is None:

@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from vip import metrics
+from vip import figures, metrics
 from vip.play import store
 from vip.tables import markdown
 
@@ -215,8 +215,6 @@ def difference_figure(diff: pd.DataFrame, path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from vip import figures
 
     tasks = list(dict.fromkeys(zip(diff["session"], diff["task"])))
     fig, axes = plt.subplots(1, max(len(tasks), 1), figsize=(5 * max(len(tasks), 1), 4), squeeze=False)

@@ -29,6 +29,8 @@ from hydra.experimental.callback import Callback
 from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig, OmegaConf
 
+from vip.baseline import fill_differences
+
 PARENT_ENV = "VIP_PARENT_RUN_ID"
 LAST_SWEEP: dict = {}  # filled by SweepTracking.on_multirun_end: parent run id and child status counts
 SWEEP_ENV = "VIP_SWEEP_ID"
@@ -282,7 +284,6 @@ class SweepTracking(Callback):
                 counts[r.info.status] = counts.get(r.info.status, 0) + 1
             for status, n in counts.items():
                 client.set_tag(run_id, f"vip.children_{status.lower()}", str(n))
-            from vip.baseline import fill_differences
 
             exp_id = client.get_run(run_id).info.experiment_id
             for key in sorted({r.data.tags.get("vip.baseline_key") for r in children} - {None}):

@@ -16,9 +16,11 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from vip import tracking
 from vip.cli import fail, run_app
 from vip.config import ConfigError, resolve_target, to_container
 from vip.models import store
+from vip.registry import ModelNotRegistered, alias_run_versions
 
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 PROFILES = ("quick", "paper")
@@ -71,8 +73,6 @@ def lookup_experiments(exp_id: str) -> list[str]:
 def train(cfg: DictConfig) -> dict:
     import mlflow
 
-    from vip import tracking
-
     c = validate_train(cfg)
     exp_id = tracking.prepare_store(c["tracking"])
     parent = os.environ.get(tracking.PARENT_ENV)
@@ -86,8 +86,6 @@ def train(cfg: DictConfig) -> dict:
     if not c.get("force", False):
         done = tracking.finished_run_with_key(lookup_experiments(exp_id), key)
         if done is not None:
-            from vip.registry import alias_run_versions
-
             # a version registered before the DL trainer set the profile's alias gets it now
             alias_run_versions(done.info.run_id, c["profile"])
             print(f"[vip] train/{name}: already trained with this config (run {done.info.run_id}); "
@@ -107,8 +105,6 @@ def train(cfg: DictConfig) -> dict:
             mlflow.set_tag("vip.error", f"{type(e).__name__}: {e}"[:5000])
             mlflow.end_run("FAILED")
             if parent is None:
-                from vip.registry import ModelNotRegistered
-
                 if isinstance(e, ModelNotRegistered):  # a missing or pickled model.init_from: one line
                     fail("vip.train", str(e))
                 raise

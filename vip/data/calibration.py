@@ -25,7 +25,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from vip import metrics, plots  # noqa: E402
+from vip import figures, metrics, plots  # noqa: E402
 from vip.data import generate, synthetic  # noqa: E402
 from vip.sim.engine import TrialParams, simulate  # noqa: E402
 from vip.tables import markdown
@@ -117,8 +117,6 @@ def checks(table: pd.DataFrame, probs: dict[str, pd.DataFrame]) -> dict[str, boo
 
 
 def plot_probabilities(probs: dict[str, pd.DataFrame], path: Path) -> Path:
-    from vip import figures
-
     fig, ax = plt.subplots(figsize=(6, 4))
     colours = [s["color"] for s in figures.series_styles(len(probs))]
     for (g, p), colour in zip(probs.items(), colours):
@@ -157,10 +155,10 @@ def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = 
     mars_table = group_table(mars_logs)[["crashes", "pct_destab", "mean_abs_theta_deg", "rms_omega_deg_s"]]
     mars_table["crashes_per_100_s"] = mars_table.pop("crashes") / 3.0
 
-    figures = [plots.phase_plot(f[f["trial"] < 3 * 3], fig_dir / f"phase_{g}.png",
-                                title=f"{g} (first 3 people, pyvip, 3 × 30 s each)")
-               for g, f in logs.items()]
-    figures.append(plot_probabilities(probs, fig_dir / "deflection_vs_theta.png"))
+    figure_paths = [plots.phase_plot(f[f["trial"] < 3 * 3], fig_dir / f"phase_{g}.png",
+                                     title=f"{g} (first 3 people, pyvip, 3 × 30 s each)")
+                    for g, f in logs.items()]
+    figure_paths.append(plot_probabilities(probs, fig_dir / "deflection_vs_theta.png"))
 
     rel = (table / PAPER - 1.0) * 100.0
     side = pd.concat({"synthetic": table, "paper": PAPER, "diff_%": rel}, axis=1)
@@ -179,7 +177,7 @@ def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = 
         f"## MARS physics ({mars_physics_label(generate.MARS_PHYSICS)}), same people, 3 × 100 s each\n\n"
         + markdown(mars_table, digits=1),
         f"## P(destabilizing) and P(corrective) vs |θ| (among commands, |d| ≥ {IDLE_ABS_D})\n\n" + "\n\n".join(prob_lines),
-        "## Figures\n\n" + "\n".join(f"![{f.stem}](population/{f.name})" for f in figures),
+        "## Figures\n\n" + "\n".join(f"![{f.stem}](population/{f.name})" for f in figure_paths),
     ]) + "\n"
     md = out / "population.md"
     tmp = md.with_name(".population.md.tmp")
@@ -187,14 +185,14 @@ def report(seed: int = 0, out_dir="outputs/reports", tracking_uri: str | None = 
     os.replace(tmp, md)
     uri = tracking_uri or os.environ.get("MLFLOW_TRACKING_URI")
     if uri:
-        _log_mlflow(uri, seed, table, result, [md, *figures])
-    return {"table": table, "checks": result, "mars": mars_table, "report": md, "figures": figures}
+        _log_mlflow(uri, seed, table, result, [md, *figure_paths])
+    return {"table": table, "checks": result, "mars": mars_table, "report": md, "figures": figure_paths}
 
 
 def _log_mlflow(uri: str, seed: int, table: pd.DataFrame, result: dict, files) -> None:
     import mlflow
 
-    from vip import tracking
+    from vip import tracking  # lazy: mlflow (~2.5 s), only with --tracking-uri; vip.report imports this module
 
     exp_id = tracking.prepare_store({"uri": uri, "experiment": "population"})  # tagged for the UI like the others
     with mlflow.start_run(experiment_id=exp_id, run_name=f"population_seed{seed}"):

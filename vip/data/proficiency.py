@@ -27,7 +27,7 @@ from sklearn.metrics import adjusted_rand_score
 from sklearn.mixture import BayesianGaussianMixture
 
 from vip import metrics
-from vip.data import schema
+from vip.data import loaders, schema
 
 SHORT_S = (0.02, 0.2)
 LONG_S = (1.0, 3.0)
@@ -132,8 +132,6 @@ def agreement(predicted: pd.Series, truth: pd.Series) -> float:
 def main(argv=None) -> None:
     """`python -m vip.data.proficiency DATA PROFICIENCY [--rate-hz 50] [--format mars]`."""
     import argparse
-
-    from vip.data import loaders
 
     ap = argparse.ArgumentParser(description="BGMM proficiency labels and their ARI vs a proficiency file")
     ap.add_argument("data")

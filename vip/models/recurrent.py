@@ -12,6 +12,7 @@ import torch
 from torch import nn
 
 from vip.models.dl_common import N_FEATURES, DeflectionRegressor, fc_stack
+from vip.models.mlp import MLPRegressor
 
 CELLS = {"rnn": nn.RNN, "lstm": nn.LSTM, "gru": nn.GRU}
 
@@ -48,8 +49,6 @@ class RecurrentRegressor(DeflectionRegressor):
 
 def build(arch: str, **kwargs) -> nn.Module:
     """`mlp` | `rnn` | `lstm` | `gru` → a fresh regressor (kwargs as in the classes)."""
-    from vip.models.mlp import MLPRegressor
-
     if arch == "mlp":
         kwargs = {k: v for k, v in kwargs.items() if k not in ("hidden_size", "num_layers", "fc", "dropout")}
         return MLPRegressor(**kwargs)

@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vip.sim.policy import window_samples
+
 FORMAT = 1
 ARCHITECTURE = "architecture.json"
 WEIGHTS = "weights.pt"
@@ -144,8 +146,8 @@ def load_network(path: str | Path):
 
 def network_example(module) -> np.ndarray:
     """A small input batch of the network's shape (B, W, F), for the logged signature."""
+    # lazy: torch (~2 s); vip.registry imports this module, and vip.run --help imports vip.registry
     from vip.models import crash_gru, dl_common
-    from vip.sim.policy import window_samples
 
     if isinstance(module, crash_gru.CrashGRU):  # its window does not include the current sample
         shape = (window_samples(module.window_s, module.sample_rate_hz, include_current=False), crash_gru.N_FEATURES)

@@ -8,6 +8,7 @@ import hydra
 from omegaconf import DictConfig
 
 from vip.config import ConfigError, to_container
+from vip.play.app import play
 from vip.play.realtime import SessionInterrupted
 
 CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
@@ -15,7 +16,7 @@ CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="play")
 def _main(cfg: DictConfig):
-    from vip.play.app import play
+    # lazy: both load mlflow (~2.5 s); at module level `python -m vip.play --help` would wait for it
     from vip.registry import ModelNotRegistered, RegistryUnavailable
     from vip.tracking import StoreUnreachable
 

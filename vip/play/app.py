@@ -10,8 +10,15 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from vip.config import build_policy, physics_params
+from vip.play import store
+from vip.play.clock import make_clock
+from vip.play.display import Display, DisplayParams
+from vip.play.events import PygameEvents
+from vip.play.input import DeviceInput, PolicyInput
 from vip.play.protocol import Devices, SessionRunner, build_crash_gate, use_store
 from vip.play.realtime import RealtimeTrial, TrialSpec, check_time_scale, rule_from
+from vip.play.survey import run_survey
+from vip.play.tracking import task_logger
 
 
 def merged_display(cfg: Mapping) -> dict:
@@ -29,11 +36,6 @@ def make_devices(cfg: Mapping, human=None, clock=None, events=None, display=None
     os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     import pygame
-
-    from vip.play.clock import make_clock
-    from vip.play.display import Display, DisplayParams
-    from vip.play.events import PygameEvents
-    from vip.play.input import DeviceInput, PolicyInput
 
     pygame.init()
     if human is None:
@@ -60,8 +62,6 @@ def make_devices(cfg: Mapping, human=None, clock=None, events=None, display=None
 
 def free_play(cfg: Mapping, dev: Devices, say: Callable[[str], None] = print) -> list[Path]:
     """`n_trials` trials of `mode` with `assistant` (no study), saved like study trials."""
-    from vip.play import store
-
     use_store(cfg)
     assistant = build_policy(cfg.get("assistant"), "assistant")
     predictor, gate = build_crash_gate(cfg.get("crash_predictor"))
@@ -94,14 +94,10 @@ def play(cfg: Mapping, devices: Devices | None = None, ask: Callable[[str], str]
         return free_play(cfg, dev, say)
     on_task_done = None
     if cfg.get("mlflow"):
-        from vip.play.tracking import task_logger
-
         on_task_done = task_logger(cfg)
     runner = SessionRunner(cfg, str(cfg["participant"]), int(cfg["session"]), dev, on_task_done, say)
     state = runner.run()
     if int(cfg["session"]) == 2 and cfg.get("survey", True):
-        from vip.play.survey import run_survey
-
         survey_path = runner.out_dir / str(cfg["participant"]) / "survey.json"
         if not survey_path.exists():
             run_survey(cfg["study"], str(cfg["participant"]), runner.out_dir, ask=ask, say=say)

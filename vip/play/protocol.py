@@ -35,6 +35,7 @@ from vip.config import ConfigError, build_policy, crash_predictor_spec, physics_
 from vip.play import store
 from vip.play.realtime import RealtimeTrial, SessionInterrupted, TrialSpec, check_time_scale, rule_from
 from vip.sim.trigger import GateParams
+from vip.study_models import finetuned_policy_config, original_policy_config
 
 SESSIONS = (1, 2)
 
@@ -80,8 +81,6 @@ def assistant_key(study: Mapping, participant: str, which: int) -> str:
 
 def policy_config(study: Mapping, key: str, version: str | None = None) -> dict:
     """The assistant's policy config; for version 'hitl' its fine-tuned version's config."""
-    from vip.study_models import finetuned_policy_config, original_policy_config
-
     entry = study["assistants"][key]
     if version is None:
         return original_policy_config(entry)
@@ -118,7 +117,7 @@ def use_store(cfg: Mapping) -> None:
     if cfg.get("tracking"):
         import mlflow
 
-        from vip.tracking import absolute_uri
+        from vip.tracking import absolute_uri  # lazy: mlflow (~2.5 s); vip.play --help imports this module
 
         mlflow.set_tracking_uri(absolute_uri(str(cfg["tracking"]["uri"])))
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 from vip.play import store
+from vip.play.protocol import assistant_key
 
 IMPACT = "How did the arrows change your performance? 1 much worse, 2 worse, 3 no change, 4 better, 5 much better"
 TRUST = "How much did you trust the arrows? 1 not at all, 2 little, 3 somewhat, 4 much, 5 completely"
@@ -43,8 +44,6 @@ def _ask_choice(ask: Callable[[str], str], question: str, choices: tuple, max_at
 
 def run_survey(study: Mapping, participant: str, out_dir, ask: Callable[[str], str] = input,
                say: Callable[[str], None] = print, max_attempts: int = 5) -> dict:
-    from vip.play.protocol import assistant_key
-
     tasks = assisted_tasks(study)
     say(f"Survey for {participant}: {len(tasks)} assisted tasks. Answer with a number.")
     answers = {"participant": participant, "study": study.get("name"), "tasks": []}

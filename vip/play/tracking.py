@@ -8,12 +8,15 @@ from __future__ import annotations
 
 from typing import Mapping
 
+from vip.play import store
+
 
 def task_logger(cfg: Mapping):
+    # lazy: mlflow and scipy (~3 s), only for sessions that log tasks (play.mlflow); vip.play --help
+    # imports this module
     import mlflow
 
     from vip import metrics, tracking
-    from vip.play import store
 
     exp_id = tracking.prepare_store(cfg["tracking"])
 

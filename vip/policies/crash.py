@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from vip.registry import load_torch, parse
 from vip.sim.policy import D, OMEGA, THETA, StatelessPolicy, unique_rows, window_samples
 from vip.sim.physics import is_destabilizing
 
@@ -56,8 +57,6 @@ class GRUCrashPredictor(StatelessPolicy):
 
 def train_command(uri_or_name: str) -> str:
     """The command that (re)creates the model a config names (alias = profile when it is one)."""
-    from vip.registry import parse
-
     _, alias, _ = parse(uri_or_name)
     return f"{TRAIN_COMMAND} profile={alias}" if alias in ("quick", "paper") else TRAIN_COMMAND
 
@@ -66,6 +65,4 @@ def gru_crash_predictor(model: str = "vip-crash-gru", name: str = "gru") -> GRUC
     """Config target: load the registered model (`models:/name@alias`, `models:/name/3` or a name).
 
     A missing model raises vip.registry.ModelNotRegistered with the command that trains it."""
-    from vip.registry import load_torch
-
     return GRUCrashPredictor(load_torch(model, train_command(model)), name=name)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from vip.models.zoo import command_for
 from vip.sim.policy import D, OMEGA, THETA, unique_rows, window_samples
 
 INPUT_COLUMNS = (THETA, OMEGA, D)  # the order of vip.models.dl_common.FEATURES
@@ -103,8 +104,9 @@ class DLPolicy:
 
 def train_command_for(model: str) -> str:
     """The command that produces `model`: a zoo name → its vip.train line; a twin role → selection."""
+    # lazy: vip.registry loads mlflow (~2.5 s); vip.solo_flights' worker processes import this module
+    # for DLPolicy and never touch the store
     from vip.registry import parse
-    from vip.models.zoo import command_for
 
     name, _, _ = parse(model)
     return command_for(name) or SELECT_COMMAND
@@ -114,7 +116,7 @@ def dl_policy(model: str, name: str = "dl", train_command: str | None = None, st
               spread: float | None = None) -> DLPolicy:
     """Config target: load `model` from the registry (cached per process) and wrap it; with
     `stochastic`, a mixture-head twin samples its actions (see the module docstring)."""
-    from vip.registry import load_torch, resolve
+    from vip.registry import load_torch, resolve  # lazy: mlflow, as in train_command_for
 
     hint = train_command or train_command_for(model)
     module = load_torch(model, hint)

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from vip.models.store import sb3_class, sb3_policy_from_zip  # noqa: F401  (sb3_class: the trainers' import)
+from vip.registry import load, parse
 from vip.sim.policy import OMEGA, THETA, StatelessPolicy
 
 
@@ -96,8 +97,6 @@ def train_command(registered_name: str) -> str:
 
 def load_registered_actor(model: str, train_command_: str | None = None) -> SB3Actor:
     """The actor of a registered RL model (`models:/name@alias`, `models:/name/3` or a name)."""
-    from vip.registry import load, parse
-
     name, alias, _ = parse(model)
     command = train_command_ or train_command(name)
     if alias in ("quick", "paper") and "profile=" not in command:  # the trainer aliases by profile

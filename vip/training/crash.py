@@ -33,7 +33,9 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from vip.config import ConfigError
+from vip.data import loaders
 from vip.models.crash_gru import CrashGRU
+from vip.registry import describe_version, log_torch, set_alias
 from vip.training import crash_dataset as cd
 
 TRAIN_COMMAND = "python -m vip.train model=crash/gru"
@@ -112,8 +114,6 @@ def validate(cfg) -> None:
 
 def load_windows(cfg):
     """Frame → segments → person split → (train, val, test WindowSets, split dict, segments)."""
-    from vip.data import loaders
-
     m = _get(cfg, "model")
     spec = cd.WindowSpec(**m["window"])
     path, prof = data_path(cfg)
@@ -320,8 +320,6 @@ def _plots(y: np.ndarray, p: np.ndarray, out: Path, auc: float, threshold: float
 def trainer(cfg) -> dict:
     """Train → evaluate on held-out people → log to the active MLflow run → register."""
     import mlflow
-
-    from vip.registry import describe_version, log_torch, set_alias
 
     m = _get(cfg, "model")
     profile = str(_get(cfg, "profile", "quick"))

@@ -38,18 +38,22 @@ from pathlib import Path
 
 import numpy as np
 
+from vip import registry
 from vip.config import ConfigError, to_container
+from vip.data import loaders
+from vip.data.loaders import DataError
+from vip.models.dl_common import HEADS
+from vip.models.recurrent import build
 from vip.models.zoo import (ARCHS, SOURCES, command_for, fmt_seconds, parse_registered_name,  # noqa: F401
                             registered_name, train_command)
+from vip.training import dl_dataset as dd
+from vip.training.dl_dataset import SUBSETS
 
 BUDGET_KEYS = ("samples_per_epoch", "max_epochs", "patience", "batch_size", "eval_samples", "test_samples")
 
 
 def validate(cfg) -> None:
     """Checks of the model section (run by vip.train before any store or run is touched)."""
-    from vip.models.dl_common import HEADS
-    from vip.training.dl_dataset import SUBSETS
-
     c = to_container(cfg)
     m = c["model"]
 
@@ -96,15 +100,11 @@ def validate(cfg) -> None:
 
 @lru_cache(maxsize=2)
 def _load(path: str, proficiency_path: str | None, fmt: str | None, mtime: float):
-    from vip.data import loaders
-
     return loaders.load(path, fmt=fmt, proficiency_path=proficiency_path)
 
 
 def load_source(data_cfg: dict, source: str):
     """The tidy frame of `source` (cached per process: a sweep's jobs share one worker)."""
-    from vip.data.loaders import DataError
-
     s = data_cfg[source]
     path = Path(str(s["path"]))
     if not path.exists():
@@ -210,8 +210,6 @@ def registered_name_for(c: dict) -> str:
 def version_description(m: dict, described: dict, seed: int, profile: str, test_mae: float, test_rmse: float,
                         cmd: str) -> str:
     """One paragraph on what a registered zoo version is (the registry's version page shows it)."""
-    from vip.training.dl_dataset import SUBSETS
-
     window = f"{fmt_seconds(described['window_s'])}-s window" if float(described["window_s"]) > 0 else "current sample only"
     ahead = f", predicting {fmt_seconds(described['future_s'])} s ahead" if float(described["future_s"]) > 0 else ""
     return (f"{str(m['arch']).upper()} network on {str(m['source']).upper()} "
@@ -222,8 +220,6 @@ def version_description(m: dict, described: dict, seed: int, profile: str, test_
 
 
 def build_module(m: dict, rate_hz: float):
-    from vip.models.recurrent import build
-
     return build(m["arch"], hidden=list(m.get("hidden", [100, 100, 100])),
                  hidden_size=int(m.get("hidden_size", 100)), num_layers=int(m.get("num_layers", 4)),
                  fc=list(m.get("fc", [100, 100, 100])), dropout=float(m.get("dropout", 0.1)),
@@ -241,8 +237,6 @@ def warm_start(fresh, uri: str):
     started from the selected MARS twin it only has to adapt."""
     import copy
 
-    from vip import registry
-
     base = registry.load_torch(uri)
     a, b = fresh.describe(), base.describe()
     for key in ("arch", "sample_rate_hz", "window_s", "future_s", "n_steps", "residual", "head", "n_components"):
@@ -259,9 +253,6 @@ def trainer(cfg) -> dict:
     """vip.train entry: data → windows → fit → test → log + register. Returns the test metrics."""
     import mlflow
     import torch
-
-    from vip import registry
-    from vip.training import dl_dataset as dd
 
     torch.set_num_threads(1)
     c = to_container(cfg)

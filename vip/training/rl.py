@@ -40,8 +40,13 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from vip.config import ConfigError, to_container
+import vip.envs  # noqa: F401  (registers vip/Balance-v0 with gymnasium)
+from vip import metrics, registry
+from vip.config import ConfigError, physics_from, to_container
+from vip.data import loaders
+from vip.policies.rl import RLAssistant, SB3Actor, observation, sb3_class
 from vip.registry import SOLO_CHECK_TAG
+from vip.sim.engine import TrialParams, simulate
 
 ALGOS = {  # kind → SB3 algorithm that holds the result
     "sac": "sac", "ddpg": "ddpg", "sac_bc": "sac", "ddpg_bc": "ddpg", "sac_airl": "sac",
@@ -178,8 +183,6 @@ def make_env(m: Mapping, physics: Mapping | None):
     """One unwrapped `vip/Balance-v0` with the model's env settings and the run's physics."""
     import gymnasium as gym
 
-    import vip.envs  # noqa: F401  (registers the id)
-
     kwargs = dict(m["env"].get("kwargs") or {})
     kwargs["physics_preset"] = physics
     return gym.make(m["env"]["id"], **kwargs).unwrapped
@@ -189,8 +192,6 @@ def make_venv(m: Mapping, physics: Mapping | None, curves: EpisodeCurves, seed: 
     """A DummyVecEnv of `vip/Balance-v0` copies with the model's env settings and the run's physics."""
     import gymnasium as gym
     from stable_baselines3.common.env_util import make_vec_env
-
-    import vip.envs  # noqa: F401  (registers the id)
 
     env = m["env"]
     kwargs = dict(env.get("kwargs") or {})
@@ -217,8 +218,6 @@ def flush_callback(curves: EpisodeCurves):
 def _new_model(m: Mapping, venv, seed: int):
     from stable_baselines3.common.noise import NormalActionNoise
 
-    from vip.policies.rl import sb3_class
-
     n_act = venv.action_space.shape[0]
     sigma = float(m["action_noise_sigma"])
     noise = NormalActionNoise(mean=np.zeros(n_act), sigma=sigma * np.ones(n_act)) if sigma > 0 else None
@@ -242,8 +241,6 @@ def quiet_logger(model):
 
 def expert_rows(data_cfg: Mapping, experts: Mapping):
     """The experts' rows sorted by trial and time: a tidy frame (see vip.data.loaders)."""
-    from vip.data import loaders
-
     mars = data_cfg["mars"]
     frame = loaders.load(mars["path"], proficiency_path=mars["proficiency_path"])
     frame = frame[frame["proficiency"] == experts["proficiency"]]
@@ -253,8 +250,6 @@ def expert_rows(data_cfg: Mapping, experts: Mapping):
 
 
 def _obs(frame) -> np.ndarray:
-    from vip.policies.rl import observation
-
     return observation(frame["theta_rad"].to_numpy(float), frame["omega_rad_s"].to_numpy(float))
 
 
@@ -283,8 +278,6 @@ def airl_transitions(frame, phase: int, env=None):
     if env is None:
         next_obs, dones = obs[cur + 1], ph[cur + 1] != phase
     else:
-        from vip.policies.rl import observation
-
         theta, omega, dones = env.advance(frame["theta_rad"].to_numpy(float)[cur],
                                           frame["omega_rad_s"].to_numpy(float)[cur], acts[cur, 0])
         next_obs = observation(theta, np.clip(omega, -env.omega_limit_rad_s, env.omega_limit_rad_s))
@@ -406,11 +399,6 @@ RECIPES = {"sac": _train_rl, "ddpg": _train_rl, "sac_bc": _train_bc, "ddpg_bc": 
 
 def fly_solo(model, physics: Mapping | None, evaluate: Mapping) -> dict[str, float]:
     """The deterministic policy as a pilot in the engine (no assistant): crashes and mean |θ|."""
-    from vip import metrics
-    from vip.config import physics_from
-    from vip.policies.rl import RLAssistant, SB3Actor
-    from vip.sim.engine import TrialParams, simulate
-
     pilot = RLAssistant(SB3Actor(model.policy), name="rl")
     trial = TrialParams(n_trials=int(evaluate["n_trials"]), duration_s=float(evaluate["duration_s"]),
                         seed=int(evaluate["seed"]))
@@ -452,8 +440,6 @@ def fit(cfg):
     verdict = SOLO_CHECK_VALUES[passed]
     mlflow.set_tags({SOLO_CHECK_TAG: verdict, f"{SOLO_CHECK_TAG}_detail": line})
     mlflow.log_metrics({k: v for k, v in figures.items() if math.isfinite(v)})
-    from vip import registry
-
     tags, description = version_tags(m, c["profile"], seed, figures, verdict, line)
     mv = registry.log_sb3(model, m, c["profile"], tags=tags, description=description,
                           model_description=f"{LABELS[m['algo']]} assistant; trained by: python -m vip.train "
