@@ -15,9 +15,8 @@ import tokenize
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-# Files whose function-body imports do not say why yet; they are being rewritten. Remove each
-# entry once its file passes: this set is to be emptied.
-NOT_YET_EXPLAINED = {"vip/select_pilots.py", "vip/finetune.py", "vip/hitl_sim.py"}
+# Files whose function-body imports do not say why yet (none: every file passes)
+NOT_YET_EXPLAINED: set[str] = set()
 # linter directives say nothing about why an import is local
 DIRECTIVE = re.compile(r"noqa(:\s*[A-Z]+\d+(\s*,\s*[A-Z]+\d+)*)?|type:\s*ignore(\[[^]]*])?|pragma:.*", re.I)
 

@@ -120,7 +120,7 @@ def dl_policy(model: str, name: str = "dl", train_command: str | None = None, st
     `stochastic`, a mixture-head twin samples its actions at `spread`; null: the one on the
     model's twin card (see the module docstring)."""
     from vip.policies.twin_card import twin_card  # lazy: mlflow, as in train_command_for
-    from vip.registry import load_torch
+    from vip.registry import load_torch  # lazy: mlflow, as in train_command_for
 
     hint = train_command or train_command_for(model)
     module = load_torch(model, hint)
