@@ -74,6 +74,21 @@ def _sb3_obs(window: np.ndarray) -> np.ndarray:
     return observation(window[:, -1, THETA], window[:, -1, OMEGA])
 
 
+def minibatch_epochs(module, opt, n: int, schedule: Mapping, seed: int, loss_of) -> None:
+    """`schedule.epochs` passes over `n` samples in seeded random minibatches of
+    `schedule.batch_size`, one optimiser step each (`loss_of(indices)`); no pass without samples."""
+    rng = np.random.default_rng(seed)
+    torch.manual_seed(seed)
+    for _ in range(int(schedule["epochs"]) if n else 0):
+        module.train()
+        perm = rng.permutation(n)
+        for i in range(0, n, int(schedule["batch_size"])):
+            loss = loss_of(torch.as_tensor(perm[i:i + int(schedule["batch_size"])]))
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+
+
 def fit_rl(entry: Mapping, before: RLAssistant, samples: CoachingSamples, t: np.ndarray, cfg: Mapping) -> Fit:
     """Behaviour cloning of the SB3 actor (MSE toward the targets), the optimiser and budget of `bc`."""
     model, algo, kind = _sb3_model(entry)
@@ -91,17 +106,8 @@ def fit_rl(entry: Mapping, before: RLAssistant, samples: CoachingSamples, t: np.
 
     loss_before = loss_now()
     opt = getattr(torch.optim, bc["optimizer"])(actor.parameters(), lr=float(bc["learning_rate"]))
-    rng = np.random.default_rng(int(cfg["seed"]))
-    torch.manual_seed(int(cfg["seed"]))
-    for _ in range(int(bc["epochs"]) if len(t) else 0):
-        actor.train()
-        perm = rng.permutation(len(t))
-        for i in range(0, len(perm), int(bc["batch_size"])):
-            idx = torch.as_tensor(perm[i:i + int(bc["batch_size"])])
-            loss = torch.nn.functional.mse_loss(forward(obs[idx]), tgt[idx])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
+    minibatch_epochs(actor, opt, len(t), bc, int(cfg["seed"]),
+                     lambda idx: torch.nn.functional.mse_loss(forward(obs[idx]), tgt[idx]))
     actor.set_training_mode(False)
     if hasattr(model, "actor_target"):
         model.actor_target.load_state_dict(actor.state_dict())
@@ -157,17 +163,7 @@ def fit_dl(entry: Mapping, before: DLPolicy, samples: CoachingSamples, t: np.nda
 
     loss_before = loss_now()
     opt = torch.optim.Adam(module.parameters(), lr=float(f["learning_rate"]))
-    rng = np.random.default_rng(int(cfg["seed"]))
-    torch.manual_seed(int(cfg["seed"]))
-    for _ in range(int(f["epochs"]) if len(t) else 0):
-        module.train()
-        perm = rng.permutation(len(t))
-        for i in range(0, len(perm), int(f["batch_size"])):
-            idx = torch.as_tensor(perm[i:i + int(f["batch_size"])])
-            loss = module.loss(x[idx], y[idx])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
+    minibatch_epochs(module, opt, len(t), f, int(cfg["seed"]), lambda idx: module.loss(x[idx], y[idx]))
     module.eval()
     after = DLPolicy(module, name=f"{before.name}_{ALIAS}")
     return Fit(after, {"loss_before": loss_before, "loss_after": loss_now()}, lambda name: register_torch(module, name))
