@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import yaml
+from hydra.errors import InstantiationException
+from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from vip.sim.engine import TrialParams
@@ -162,24 +164,28 @@ def resolve_target(path: str, key: str):
         raise ConfigError(f"{key}._target_={path!r} is invalid: cannot import it ({e})") from None
 
 
-def build_policy(section: Mapping | None, role: str, extra: Mapping | None = None):
-    """Instantiate a pilot/assistant/crash-predictor from `_target_` + keyword arguments.
+def build_policy(section: Mapping | None, role: str):
+    """Instantiate a pilot/assistant/crash-predictor section with `hydra.utils.instantiate`, not
+    recursively (a builder gets its keys as plain values and builds what it nests itself); an
+    import or argument error is one line naming `role`.
 
     Returns None when the section has `_target_: null` (e.g. `assistant=none`)."""
     if section is None:
         return None
     s = dict(section)
-    target = s.pop("_target_", None)
-    if target is None:
+    if s.get("_target_") is None:
         return None
-    s.update(extra or {})
-    factory = resolve_target(target, role)
+    resolve_target(s["_target_"], role)  # Hydra's own message for a bad path is several lines
     try:
-        return factory(**s)
-    except TypeError as e:
-        raise ConfigError(f"{role}: {e}") from None
-    except ValueError as e:
-        raise _role_error(role, e) from None
+        return instantiate(s, _recursive_=False, _convert_="all")
+    except InstantiationException as e:
+        if isinstance(e.__cause__, TypeError):
+            raise ConfigError(f"{role}: {e.__cause__}") from None
+        if isinstance(e.__cause__, ValueError):
+            raise _role_error(role, e.__cause__) from None
+        if e.__cause__ is not None:  # the builder's own error (a model not registered, …), as it raised it
+            raise e.__cause__ from None
+        raise
 
 
 def _role_error(role: str, e: ValueError) -> ConfigError:

@@ -16,7 +16,7 @@ from vip.play.display import Display, DisplayParams
 from vip.play.events import PygameEvents
 from vip.play.input import DeviceInput, PolicyInput
 from vip.play.protocol import Devices, SessionRunner, build_crash_gate, use_store
-from vip.play.realtime import RealtimeTrial, TrialSpec, check_time_scale, rule_from
+from vip.play.realtime import RealtimeTrial, TrialSpec, check_time_scale, pace_from, rule_from
 from vip.play.survey import run_survey
 from vip.play.tracking import task_logger
 
@@ -39,20 +39,20 @@ def make_devices(cfg: Mapping, human=None, clock=None, events=None, display=None
 
     pygame.init()
     if human is None:
-        inp = cfg.get("input") or {}
-        device = inp.get("device", "joystick")
+        inp = cfg["input"]
+        device = inp["device"]
         if device == "policy":
             pilot = build_policy(inp.get("pilot"), "input.pilot")
             if pilot is None:
                 raise ValueError("input.device=policy needs input.pilot (a pilot config)")
             human = PolicyInput(pilot, **{k: float(inp[k]) for k in ("cue_deflection", "dead_zone") if k in inp})
         elif device in ("joystick", "keyboard"):
-            human = DeviceInput(axis=int(inp.get("axis", 0)), dead_zone=float(inp.get("dead_zone", 0.1)),
+            human = DeviceInput(axis=int(inp["axis"]), dead_zone=float(inp["dead_zone"]),
                                 use_joystick=device == "joystick")
         else:
             raise ValueError(f"input.device={device!r} is invalid: expected joystick, keyboard or policy")
     if clock is None:
-        clock = make_clock(str(cfg.get("clock", "real")))
+        clock = make_clock(str(cfg["clock"]))
     if events is None:
         events = PygameEvents()
     if display is None:
@@ -65,17 +65,13 @@ def free_play(cfg: Mapping, dev: Devices, say: Callable[[str], None] = print) ->
     use_store(cfg)
     assistant = build_policy(cfg.get("assistant"), "assistant")
     predictor, gate = build_crash_gate(cfg.get("crash_predictor"))
-    folder = Path(cfg.get("out_dir", "outputs/human_ai")) / str(cfg.get("participant", "P00")) / "play" / cfg["mode"]
+    folder = Path(cfg["out_dir"]) / str(cfg["participant"]) / "play" / cfg["mode"]
     paths = []
     start = len(list(folder.glob("trial_*.json"))) if folder.exists() else 0
-    for i in range(start, start + int(cfg.get("n_trials", 1))):
-        spec = TrialSpec(mode=cfg["mode"], duration_s=float(cfg["duration_s"]), seed=int(cfg.get("seed", 0)),
-                         trial_index=i, catch=bool(cfg.get("catch", False)), catch_prob=float(cfg.get("catch_prob", 0.5)),
-                         fps=float(cfg.get("fps", 60)), pause_on_crash=bool(cfg.get("pause_on_crash", True)),
-                         prompts=bool(cfg.get("prompts", True)),
-                         coaching_execute=str(cfg.get("coaching_execute", "human_direction")),
-                         max_steps_per_frame=int(cfg.get("max_steps_per_frame", 40)),
-                         time_scale=check_time_scale(cfg["time_scale"]), **rule_from(cfg))
+    for i in range(start, start + int(cfg["n_trials"])):
+        spec = TrialSpec(mode=cfg["mode"], duration_s=float(cfg["duration_s"]), seed=int(cfg["seed"]),
+                         trial_index=i, catch=bool(cfg["catch"]), catch_prob=float(cfg["catch_prob"]),
+                         coaching_execute=str(cfg["coaching_execute"]), **pace_from(cfg))
         trial = RealtimeTrial(physics_params(cfg["physics"]), spec, dev.human, dev.clock, dev.events,
                               display=dev.display, assistant=assistant, crash_predictor=predictor, gate=gate)
         result = trial.run(start_prompt=[f"{cfg['mode']} trial {i + 1}", "Press space to start."])
@@ -97,7 +93,7 @@ def play(cfg: Mapping, devices: Devices | None = None, ask: Callable[[str], str]
         on_task_done = task_logger(cfg)
     runner = SessionRunner(cfg, str(cfg["participant"]), int(cfg["session"]), dev, on_task_done, say)
     state = runner.run()
-    if int(cfg["session"]) == 2 and cfg.get("survey", True):
+    if int(cfg["session"]) == 2 and cfg["survey"]:
         survey_path = runner.out_dir / str(cfg["participant"]) / "survey.json"
         if not survey_path.exists():
             run_survey(cfg["study"], str(cfg["participant"]), runner.out_dir, ask=ask, say=say)

@@ -33,7 +33,7 @@ import numpy as np
 
 from vip.config import ConfigError, build_policy, crash_predictor_spec, physics_params
 from vip.play import store
-from vip.play.realtime import RealtimeTrial, SessionInterrupted, TrialSpec, check_time_scale, rule_from
+from vip.play.realtime import RealtimeTrial, SessionInterrupted, TrialSpec, check_time_scale, pace_from
 from vip.sim.trigger import GateParams
 from vip.study_models import finetuned_policy_config, original_policy_config
 
@@ -46,6 +46,10 @@ def _now() -> str:
 
 # ---------------------------------------------------------------------------------------------
 # The study config
+
+# what a session reads from its study file, with no default in code (conf/study/human_ai.yaml)
+STUDY_KEYS = ("seed", "trial_duration_s", "catch_trials", "catch_prob", "coaching_execute", "assistants")
+
 
 @dataclass(frozen=True)
 class Task:
@@ -89,15 +93,15 @@ def policy_config(study: Mapping, key: str, version: str | None = None) -> dict:
 
 
 def session_seed(study: Mapping, participant: str, session: int) -> int:
-    ss = np.random.SeedSequence(entropy=int(study.get("seed", 0)),
+    ss = np.random.SeedSequence(entropy=int(study["seed"]),
                                 spawn_key=(participant_index(study, participant), int(session)))
     return int(ss.generate_state(1, dtype=np.uint32)[0])
 
 
 def catch_trial_index(study: Mapping, participant: str, session: int, task_index: int) -> int | None:
-    if not study.get("catch_trials", False):
+    if not study["catch_trials"]:
         return None
-    ss = np.random.SeedSequence(entropy=int(study.get("seed", 0)),
+    ss = np.random.SeedSequence(entropy=int(study["seed"]),
                                 spawn_key=(participant_index(study, participant), int(session), int(task_index), 1))
     return int(np.random.default_rng(ss).integers(int(study["trials_per_task"])))
 
@@ -141,11 +145,15 @@ class SessionRunner:
     def __init__(self, cfg: Mapping, participant: str, session: int, devices: Devices,
                  on_task_done: Callable[[dict], None] | None = None, say: Callable[[str], None] = print):
         self.cfg, self.study = cfg, cfg["study"]
+        missing = [k for k in STUDY_KEYS if k not in self.study]
+        if missing:
+            raise ConfigError(f"study.{missing[0]} is missing: expected it in the study file "
+                              "(conf/study/human_ai.yaml states each key)")
         self.participant, self.session = participant, int(session)
         self.dev = devices
         self.on_task_done = on_task_done
         self.say = say
-        self.out_dir = Path(self.study.get("out_dir") or cfg.get("out_dir", "outputs/human_ai"))
+        self.out_dir = Path(self.study.get("out_dir") or cfg["out_dir"])
         self.tasks = tasks_of(self.study, self.session)
         self.physics = physics_params(cfg["physics"])
         self.time_scale = check_time_scale(cfg["time_scale"])
@@ -197,12 +205,8 @@ class SessionRunner:
             catch_i = catch_trial_index(study, self.participant, self.session, ti) if task.mode == "assisted" else None
             for i in todo:
                 spec = TrialSpec(mode=task.mode, duration_s=float(study["trial_duration_s"]), seed=seed,
-                                 trial_index=i, catch=(i == catch_i), catch_prob=float(study.get("catch_prob", 0.5)),
-                                 fps=float(play.get("fps", 60)), pause_on_crash=bool(play.get("pause_on_crash", True)),
-                                 prompts=bool(play.get("prompts", True)),
-                                 coaching_execute=str(study.get("coaching_execute", "human_direction")),
-                                 max_steps_per_frame=int(play.get("max_steps_per_frame", 40)),
-                                 time_scale=self.time_scale, **rule_from(play))
+                                 trial_index=i, catch=(i == catch_i), catch_prob=float(study["catch_prob"]),
+                                 coaching_execute=str(study["coaching_execute"]), **pace_from(play))
                 trial = RealtimeTrial(self.physics, spec, self.dev.human, self.dev.clock, self.dev.events,
                                       display=self.dev.display, assistant=assistant,
                                       crash_predictor=crash_predictor if task.mode == "assisted" else None,

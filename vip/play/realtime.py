@@ -78,6 +78,14 @@ def rule_from(cfg: Mapping) -> dict:
     return {k: cfg[k] for k in ("execute", "follow") if cfg.get(k) is not None}
 
 
+def pace_from(cfg: Mapping) -> dict:
+    """A play config's frame pacing, crash pause, prompts and rule as TrialSpec fields (each default
+    is stated once, in conf/play.yaml); free play and a study session build their trials from it."""
+    return {"fps": float(cfg["fps"]), "pause_on_crash": bool(cfg["pause_on_crash"]), "prompts": bool(cfg["prompts"]),
+            "max_steps_per_frame": int(cfg["max_steps_per_frame"]), "time_scale": check_time_scale(cfg["time_scale"]),
+            **rule_from(cfg)}
+
+
 @dataclass(frozen=True)
 class TrialSpec:
     """One interactive trial (config `play.*` and the study's task entries)."""

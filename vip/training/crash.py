@@ -60,7 +60,7 @@ def _select(d, key, default):
 
 
 def data_path(cfg) -> tuple[str, str | None]:
-    source = _get(cfg, "model.source", "mars")
+    source = _get(cfg, "model.source")
     path = _get(cfg, f"data.{source}.path")
     prof = _get(cfg, f"data.{source}.proficiency_path") or _get(cfg, f"data.{source}.proficiency")
     return path, prof
@@ -74,7 +74,7 @@ def validate(cfg) -> None:
         v = w.get(key)
         if not isinstance(v, (int, float)) or isinstance(v, bool) or v <= 0:
             raise ConfigError(f"model.window.{key}={v!r} is invalid: expected a number > 0")
-    if w.get("censored", "drop") not in ("drop", "negative"):
+    if w.get("censored") not in ("drop", "negative"):
         raise ConfigError(f"model.window.censored={w.get('censored')!r} is invalid: expected 'drop' or 'negative'")
     s = m.get("split", {})
     t, v = s.get("test_people_frac"), s.get("val_people_frac")
@@ -101,7 +101,7 @@ def validate(cfg) -> None:
         if not isinstance(val, int) or val < 1:
             raise ConfigError(f"model.profiles.{profile}.{key}={val!r} is invalid: expected a whole number ≥ 1")
     path, _ = data_path(cfg)
-    source = m.get("source", "mars")
+    source = m["source"]
     if path is None:
         raise ConfigError(f"data.{source}.path is missing: expected the MARS-format data file")
     if not Path(str(path)).exists():
@@ -118,7 +118,7 @@ def load_windows(cfg):
     spec = cd.WindowSpec(**m["window"])
     path, prof = data_path(cfg)
     frame = loaders.load(path, proficiency_path=prof)
-    return windows_from_frame(frame, spec, m["split"], int(_get(cfg, "seed", 0)))
+    return windows_from_frame(frame, spec, m["split"], int(_get(cfg, "seed")))
 
 
 def windows_from_frame(frame, spec: cd.WindowSpec, split_cfg: dict, seed: int):
@@ -322,10 +322,10 @@ def trainer(cfg) -> dict:
     import mlflow
 
     m = _get(cfg, "model")
-    profile = str(_get(cfg, "profile", "quick"))
+    profile = str(_get(cfg, "profile"))
     budget = m["profiles"][profile]
-    seed = int(_get(cfg, "seed", 0))
-    torch.set_num_threads(int(m.get("threads", 1)))
+    seed = int(_get(cfg, "seed"))
+    torch.set_num_threads(int(m["threads"]))
     t0 = time.perf_counter()
     parts, roles, segs, spec = load_windows(cfg)
     train, val, test = parts["train"], parts["val"], parts["test"]

@@ -64,13 +64,13 @@ def validate(cfg) -> None:
     need(m.get("arch") in ARCHS, "arch", f"one of {', '.join(ARCHS)}")
     need(m.get("subset") in SUBSETS, "subset", f"one of {', '.join(SUBSETS)}")
     need(m.get("source") in SOURCES, "source", f"one of {', '.join(SOURCES)}")
-    need(m.get("head", "point") in HEADS, "head", f"one of {', '.join(HEADS)}")
-    nc = m.get("n_components", 5)
+    need(m.get("head") in HEADS, "head", f"one of {', '.join(HEADS)}")
+    nc = m.get("n_components")
     need(isinstance(nc, int) and not isinstance(nc, bool) and 1 <= nc <= 50, "n_components", "a whole number in [1, 50]")
     for key in ("window_s", "future_s"):
         v = m.get(key)
         need(isinstance(v, (int, float)) and not isinstance(v, bool) and 0 <= v <= 5, key, "seconds in [0, 5]")
-    need(isinstance(m.get("variant", ""), str) and all(ch.isalnum() or ch == "_" for ch in m.get("variant", "")),
+    need(isinstance(m.get("variant"), str) and all(ch.isalnum() or ch == "_" for ch in m["variant"]),
          "variant", "letters, digits or _ (a name suffix)")
     need(isinstance(m.get("lr"), (int, float)) and m["lr"] > 0, "lr", "a learning rate > 0")
     sr = m.get("sample_rate_hz")
@@ -204,7 +204,7 @@ def fit(module, splits: dict, budget: dict, lr: float, seed: int, min_delta: flo
 def registered_name_for(c: dict) -> str:
     """The registry name a config's model gets (vip.train names the training run after it)."""
     m = c["model"]
-    return registered_name(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m.get("variant", ""))
+    return registered_name(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m["variant"])
 
 
 def version_description(m: dict, described: dict, seed: int, profile: str, test_mae: float, test_rmse: float,
@@ -219,14 +219,17 @@ def version_description(m: dict, described: dict, seed: int, profile: str, test_
             f"(held-out trials). Profile {profile}, seed {seed}. Train: {cmd}")
 
 
+LAYER_KEYS = {"mlp": ("hidden",)}  # every other architecture is recurrent
+RECURRENT_LAYER_KEYS = ("hidden_size", "num_layers", "fc", "dropout")
+
+
 def build_module(m: dict, rate_hz: float):
-    return build(m["arch"], hidden=list(m.get("hidden", [100, 100, 100])),
-                 hidden_size=int(m.get("hidden_size", 100)), num_layers=int(m.get("num_layers", 4)),
-                 fc=list(m.get("fc", [100, 100, 100])), dropout=float(m.get("dropout", 0.1)),
-                 activation=str(m.get("activation", "tanh")), sample_rate_hz=rate_hz,
+    """A fresh network as the model config describes it (every size and default is in conf/model/dl/)."""
+    layers = {k: m[k] for k in LAYER_KEYS.get(m["arch"], RECURRENT_LAYER_KEYS)}
+    return build(m["arch"], **layers, activation=str(m["activation"]), sample_rate_hz=rate_hz,
                  window_s=float(m["window_s"]), future_s=float(m["future_s"]), subset=m["subset"],
-                 source=m["source"], residual=bool(m.get("residual", True)), head=str(m.get("head", "point")),
-                 n_components=int(m.get("n_components", 5)))
+                 source=m["source"], residual=bool(m["residual"]), head=str(m["head"]),
+                 n_components=int(m["n_components"]))
 
 
 def warm_start(fresh, uri: str):
@@ -256,25 +259,25 @@ def trainer(cfg) -> dict:
 
     torch.set_num_threads(1)
     c = to_container(cfg)
-    m, seed, profile = c["model"], int(c.get("seed", 0)), c["profile"]
+    m, seed, profile = c["model"], int(c["seed"]), c["profile"]
     budget = m["budget"][profile]
     name = registered_name_for(c)
-    cmd = train_command(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m.get("variant", ""))
+    cmd = train_command(m["arch"], m["subset"], m["window_s"], m["future_s"], m["source"], m["variant"])
     t0 = time.perf_counter()
     frame = load_source(c["data"], m["source"])
     spec = dd.DatasetSpec(window_s=float(m["window_s"]), future_s=float(m["future_s"]), subset=m["subset"],
-                          people_per_group=m.get("people_per_group"),
+                          people_per_group=m["people_per_group"],
                           max_trials_per_person=budget.get("max_trials_per_person"),
-                          validation_fraction=float(m.get("validation_fraction", 0.1)),
-                          test_fraction=float(m.get("test_fraction", 0.1)), pad=str(m.get("pad", "edge")),
-                          sample_rate_hz=m.get("sample_rate_hz"))
+                          validation_fraction=float(m["validation_fraction"]),
+                          test_fraction=float(m["test_fraction"]), pad=str(m["pad"]),
+                          sample_rate_hz=m["sample_rate_hz"])
     rate = float(c["data"][m["source"]].get("rate_hz") or 0) or None
-    splits, rate = dd.make_splits(frame, spec, seed=int(m.get("split_seed", 0)), sample_rate_hz=rate)
+    splits, rate = dd.make_splits(frame, spec, seed=int(m["split_seed"]), sample_rate_hz=rate)
     t_data = time.perf_counter() - t0
 
     torch.manual_seed(seed)
     module = build_module(m, rate)
-    if m.get("init_from"):
+    if m["init_from"]:
         module = warm_start(module, str(m["init_from"]))
     else:
         module.fit_normalization(*dd.input_statistics(splits["train"], seed=seed, residual=module.residual))
@@ -283,9 +286,9 @@ def trainer(cfg) -> dict:
                        "n_test_windows": len(splits["test"]), "n_steps": module.n_steps,
                        "n_future": splits["train"].n_future, "sample_rate_hz": rate})
     t1 = time.perf_counter()
-    result = fit(module, splits, budget, float(m["lr"]), seed, float(m.get("min_delta", 1e-4)),
+    result = fit(module, splits, budget, float(m["lr"]), seed, float(m["min_delta"]),
                  log_metric=lambda k, v, s: mlflow.log_metric(k, v, step=s),
-                 progress=bool(m.get("progress", True)), label=name)
+                 progress=bool(m["progress"]), label=name)
     t_fit = time.perf_counter() - t1
 
     rng = np.random.default_rng(np.random.SeedSequence(entropy=seed, spawn_key=(2,)))

@@ -200,7 +200,7 @@ def make_venv(m: Mapping, physics: Mapping | None, curves: EpisodeCurves, seed: 
     def factory():
         return curves.wrap(gym.make(env["id"], **kwargs))
 
-    return make_vec_env(factory, n_envs=int(n_envs or env.get("n_envs", 1)), seed=seed)
+    return make_vec_env(factory, n_envs=int(n_envs or env["n_envs"]), seed=seed)
 
 
 def flush_callback(curves: EpisodeCurves):
@@ -316,7 +316,7 @@ def _train_bc(m, c, curves, seed):
     opt = getattr(torch.optim, bc["optimizer"])(actor.parameters(), lr=float(bc["learning_rate"]))
     sched = torch.optim.lr_scheduler.StepLR(opt, step_size=1, gamma=float(bc["lr_gamma_per_epoch"]))
     obs_t, act_t = torch.as_tensor(obs), torch.as_tensor(act)
-    stochastic = bool(bc.get("stochastic", False)) and ALGOS[m["algo"]] == "sac"
+    stochastic = bool(bc["stochastic"]) and ALGOS[m["algo"]] == "sac"
 
     def forward(x):
         return actor(x, deterministic=not stochastic) if ALGOS[m["algo"]] == "sac" else actor(x)
@@ -363,7 +363,7 @@ def _train_airl(m, c, curves, seed):
 
     a = m["airl"]
     t0 = time.perf_counter()
-    replay = m["experts"].get("next_state", "recorded")
+    replay = m["experts"]["next_state"]
     if replay not in ("recorded", "env"):
         raise ValueError(f"model.experts.next_state={replay!r} is invalid: expected recorded or env")
     env = make_env(m, c.get("physics")) if replay == "env" else None
@@ -482,7 +482,7 @@ def fit(cfg):
 
     torch.set_num_threads(1)  # one thread per job: two per job on two cores is ~4× slower
     c = _model(cfg)
-    m, seed = c["model"], int(c.get("seed", 0))
+    m, seed = c["model"], int(c["seed"])
     curves = EpisodeCurves(m["curves"]["rolling_episodes"], m["curves"]["flush_every_episodes"])
     t0 = time.perf_counter()
     model, figures = RECIPES[m["algo"]](m, c, curves, seed)
@@ -515,7 +515,7 @@ def version_tags(m: Mapping, profile: str, seed: int, figures: Mapping, verdict:
     it is, its budget, seed and profile, its solo flight and the command that trains it."""
     budget = m["budget"][profile]
     command = f"python -m vip.train model=rl/{m['name']} profile={profile}"
-    rate = 1.0 / float((m["env"].get("kwargs") or {}).get("control_dt_s", 0.02))
+    rate = 1.0 / float(m["env"]["kwargs"]["control_dt_s"])
     tags = {SOLO_CHECK_TAG: verdict, f"{SOLO_CHECK_TAG}_detail": line, "algo": m["algo"],
             "sb3_algo": ALGOS[m["algo"]], "sample_rate_hz": f"{rate:g}", "seed": str(seed), "profile": profile,
             **{k: str(budget[k]) for k in BUDGET_KEYS[m["algo"]]},

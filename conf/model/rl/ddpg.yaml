@@ -1,21 +1,13 @@
 # DDPG assistant (stable-baselines3) on vip/Balance-v0.  python -m vip.train model=rl/ddpg [profile=paper]
 # Hyper-parameters: REF's effective values (SB3 2.0 defaults, as read from the authors' saved model zips).
+defaults:
+  - /model_parts/rl_env@_here_
+  - _self_
+
 name: ddpg
 trainer: vip.training.rl.train
 algo: ddpg
 registered_name: vip-rl-ddpg
-env:
-  id: vip/Balance-v0
-  n_envs: 1
-  kwargs:
-    control_dt_s: 0.02
-    max_episode_steps: 1500
-    reset_theta_deg: 60.0
-    reset_omega_deg_s: 300.0
-    safe_theta_deg: 30.0
-    omega_cost: 0.1
-    deflection_cost: 0.01
-    omega_limit_rad_s: 20.0
 action_noise_sigma: 0.1
 hyperparams:                   # passed to stable_baselines3.DDPG(...)
   policy: MlpPolicy

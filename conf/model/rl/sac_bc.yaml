@@ -1,22 +1,14 @@
 # SAC-BC assistant: behaviour cloning of a fresh SAC actor on the Good experts' balancing rows
 # (obs [cos θ, sin θ, ω] → d in the VIP sign), saved as a normal SB3 SAC model; no RL afterwards (REF).
 #   python -m vip.train model=rl/sac_bc [profile=paper]   (needs data.mars.path / proficiency_path)
+defaults:
+  - /model_parts/rl_env@_here_
+  - _self_
+
 name: sac_bc
 trainer: vip.training.rl.train
 algo: sac_bc
 registered_name: vip-rl-sac_bc
-env:
-  id: vip/Balance-v0
-  n_envs: 1
-  kwargs:                      # vip.envs.BalanceEnv; the physics preset is the run's `physics` group
-    control_dt_s: 0.02         # 50 Hz: one action held over 4 physics steps of 5 ms
-    max_episode_steps: 1500    # truncation: 30 s
-    reset_theta_deg: 60.0      # start θ ~ U(±60°)
-    reset_omega_deg_s: 300.0   # start ω ~ U(±300 °/s)
-    safe_theta_deg: 30.0       # Eq. 1: no cost inside ±30°
-    omega_cost: 0.1            # Eq. 1: −(θ² + 0.1 ω² + 0.01 d²)
-    deflection_cost: 0.01
-    omega_limit_rad_s: 20.0    # observation bound only (unreachable inside ±60°)
 action_noise_sigma: 0.1        # only stored with the student (it is never trained by RL here)
 hyperparams:                   # the student, as in model=rl/sac; stable_baselines3.SAC(...)
   policy: MlpPolicy
