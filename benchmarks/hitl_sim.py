@@ -19,7 +19,8 @@ BUDGET_S = 300.0
 
 
 def main() -> None:
-    from vip.hitl_sim import compose, simulate_study
+    from vip.hitl_sim import compose
+    from vip.simulated_study import simulate_study
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=None)

@@ -14,7 +14,8 @@ import pytest  # noqa: E402
 
 from tests.report_checks import markdown_table_problems  # noqa: E402
 from vip import figures  # noqa: E402
-from vip.hitl_sim import compose, simulate_study  # noqa: E402
+from vip.hitl_sim import compose
+from vip.simulated_study import simulate_study  # noqa: E402
 
 ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true"}
 

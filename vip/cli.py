@@ -128,15 +128,19 @@ def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[],
     `--help` is Hydra's, or `app_help` when Hydra could not compose the config to show it (a
     required group unset). Every tracking server the jobs name must answer before anything runs
     (`vip.tracking.check_reachable`). `cells`: see `preflight`."""
+    argv = sys.argv[1:] if argv is None else argv
+    argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
+    if any(a in HELP_FLAGS for a in argv):  # help only: nothing is validated, loaded or contacted
+        if not _composes(conf_dir, config_name, split_args(argv)[0]):
+            print(app_help(sys.modules[hydra_main.__module__].__doc__ or prog, conf_dir, config_name))
+        else:
+            sys.argv = [sys.argv[0], *argv]
+            hydra_main()
+        raise SystemExit(0)
     # lazy: vip.tracking loads mlflow (~2.5 s); vip.report imports this module for `fail`, and its
     # --help and study= reports need no store
     from vip import tracking
 
-    argv = sys.argv[1:] if argv is None else argv
-    argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
-    if any(a in HELP_FLAGS for a in argv) and not _composes(conf_dir, config_name, split_args(argv)[0]):
-        print(app_help(sys.modules[hydra_main.__module__].__doc__ or prog, conf_dir, config_name))
-        raise SystemExit(0)
     stores: dict[str, dict] = {}
 
     def checked(cfg):

@@ -76,7 +76,8 @@ def physics_params(section: Mapping) -> PhysicsParams:
     return p
 
 
-PHYSICS_PRESET_DIR = Path(__file__).resolve().parent.parent / "conf" / "physics"
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")  # every entry point's Hydra config
+PHYSICS_PRESET_DIR = Path(CONF_DIR) / "physics"
 
 
 def physics_from(preset: "str | Mapping | PhysicsParams | None") -> PhysicsParams:

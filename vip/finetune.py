@@ -10,18 +10,16 @@ and conf/finetuning/default.yaml).
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from vip.cli import fail, run_app
-from vip.config import ConfigError, to_container
+from vip.config import CONF_DIR, ConfigError, to_container
 from vip.finetuning.config import check
 from vip.registry import ModelNotRegistered, RegistryUnavailable
 from vip.tracking import StoreUnreachable
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 # This command's own spellings. `assistant` and `data` are also config groups of conf/ (a cell's
 # assistant, the training data), so Hydra would read `assistant=A` as choosing conf/assistant/A.yaml;
 # `+study=` is how vip.play adds a study (here it is in the defaults list already).

@@ -38,14 +38,13 @@ from vip import figures, metrics, sensitivity  # noqa: E402
 from vip import paper_agreement as pa  # noqa: E402
 from vip import profile_agreement  # noqa: E402
 from vip.cli import fail  # noqa: E402
-from vip.config import to_container  # noqa: E402
+from vip.config import CONF_DIR, to_container  # noqa: E402
 from vip.data.calibration import deflection_probabilities, plot_probabilities  # noqa: E402
 from vip.differences import TABLE_METRICS, first_trials, ranking, table3, trials_per_cell  # noqa: E402
 from vip.plots import phase_plot  # noqa: E402
 from vip.study_report import human_ai_report  # noqa: E402
 from vip.tables import latex, markdown  # noqa: E402
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 LABELS = {"crashes": "Crashes", "pct_destab": "% destab.", "mean_abs_theta_deg": "μ|θ| (°)",
           "sd_theta_deg": "σ(θ) (°)", "mean_abs_omega_deg_s": "μ|ω| (°/s)", "rms_omega_deg_s": "RMS ω (°/s)"}
 DIFF_LABELS = {"crashes": "Δ crashes (count, summed over trials)", "pct_destab": "Δ % destab. (percentage points)",

@@ -30,13 +30,12 @@ from omegaconf import DictConfig, OmegaConf
 from vip import metrics, registry, tracking
 from vip.baseline import fill_differences
 from vip.cli import fail, run_app
-from vip.config import (RunConfig, build_policy, cell_overrides, group_choices, group_members, to_container,
-                        validate)
+from vip.config import (CONF_DIR, RunConfig, build_policy, cell_overrides, group_choices, group_members,
+                        to_container, validate)
 from vip.registry import parse, resolved_models
 from vip.sensitivity import rule_label
 from vip.sim.engine import CrashGate, simulate_cells
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 MODEL_ROLES = ("pilot", "assistant", "crash_predictor")  # the config sections that may name a registered model
 
 

@@ -60,19 +60,17 @@ Reports: outputs/reports/pilot_selection.md (+ pilot_features.csv), logged to an
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
 from vip.cli import fail, run_app
-from vip.config import to_container
+from vip.config import CONF_DIR, to_container
 from vip.registry import ModelNotRegistered
 from vip.twins.choose import NoZooModel
 from vip.twins.stages import TRAIN_SECTIONS, Settings, from_config, run
 
 PROG = "vip.select_pilots"
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 # The argparse flags of earlier versions → the config key that replaced each.
 OLD_FLAGS = {"--profile": "profile", "--stages": "stages", "--physics": "physics", "--n-trials": "n_trials",
              "--confirm-trials": "confirm_trials", "--confirm-top": "confirm_top", "--spreads": "spreads",

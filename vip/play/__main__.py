@@ -2,16 +2,13 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
-from vip.config import ConfigError, to_container
+from vip.config import CONF_DIR, ConfigError, to_container
 from vip.play.app import play
 from vip.play.realtime import SessionInterrupted
-
-CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="play")

@@ -9,7 +9,6 @@ A role version (`vip-twin-<group>-<source>`) points at a zoo network and carries
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_dir
@@ -18,14 +17,14 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 from omegaconf import open_dict
 
+from vip.config import CONF_DIR
 from vip import registry
-from vip import train as vip_train
+from vip.training import job
 from vip.models.zoo import fmt_seconds, parse_registered_name
 from vip.policies.twin_card import TwinCard
 from vip.twins.choose import Choice
 from vip.twins.fidelity import fidelity_error
 
-CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
 ROLE_DESCRIPTION = "digital-twin role; versions point at zoo networks"
 
 
@@ -70,8 +69,8 @@ def train(overrides: list[str], sections: dict[str, dict]) -> Trained:
     with open_dict(cfg):
         for key, section in sections.items():
             cfg[key] = section
-    vip_train.validate_train(cfg)
-    out = vip_train.train(cfg)
+    job.validate_train(cfg)
+    out = job.train(cfg)
     if not out or "failed" in out:
         raise RuntimeError(f"training failed: {' '.join(overrides)}")
     if "skipped" in out:  # already trained with this config and data: reuse that run's model

@@ -27,7 +27,7 @@ from vip.config import ConfigError, physics_params
 from vip.policies.twin_card import card_of_version, twin_card
 from vip.sim.physics import PhysicsParams
 from vip.solo_flights import SoloFlights
-from vip.train import PROFILES
+from vip.training.job import PROFILES
 from vip.twins.choose import ZOO_COMMAND, Choice, NoZooModel, confirm, select, zoo_row, zoo_versions
 from vip.twins.fidelity import (FIDELITY, GROUPS, SUBSET_OF_GROUP, TwinFidelity, fidelity_error,
                                 synthetic_people, twin_fidelity)
