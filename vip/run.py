@@ -32,6 +32,7 @@ from vip.baseline import fill_differences
 from vip.cli import fail, run_app
 from vip.config import (CONF_DIR, RunConfig, build_policy, cell_overrides, group_choices, group_members,
                         to_container, validate)
+from vip.models.threads import one_torch_thread
 from vip.registry import parse, resolved_models
 from vip.sensitivity import rule_label
 from vip.sim.engine import CrashGate, simulate_cells
@@ -138,9 +139,7 @@ def cell_metrics(log):
 def _single_thread_torch() -> None:
     """One torch thread per job: two busy threads per job on two cores slow a sweep down ~4×."""
     if "torch" in sys.modules:
-        import torch
-
-        torch.set_num_threads(1)
+        one_torch_thread()
 
 
 @dataclass

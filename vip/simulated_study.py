@@ -22,11 +22,11 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import pygame  # noqa: E402
-import torch  # noqa: E402
 
 from vip.config import ConfigError, build_policy  # noqa: E402
 from vip.finetuning.assistant import finetune  # noqa: E402
 from vip.finetuning.config import check as check_finetune  # noqa: E402
+from vip.models.threads import one_torch_thread  # noqa: E402
 from vip.play import store  # noqa: E402
 from vip.play.app import merged_display  # noqa: E402
 from vip.play.clock import FakeClock  # noqa: E402
@@ -101,7 +101,7 @@ def simulate_study(cfg: Mapping, say: Callable[[str], None] = print) -> dict:
     """Both sessions of every simulated participant, the fine-tuning between them, the surveys
     and the study report, for the composed conf/hitl_sim.yaml; writes <study.out_dir>/hitl_sim.json."""
     participants, needed = study_plan(cfg)
-    torch.set_num_threads(1)
+    one_torch_thread()
     t0 = time.perf_counter()
     study, sim = cfg["study"], cfg["study"]["simulation"]
     out_dir = Path(study["out_dir"])

@@ -15,6 +15,7 @@ import pandas as pd
 
 from vip import metrics
 from vip.data.synthetic import population_pilot
+from vip.models.threads import one_torch_thread
 from vip.policies.dl import DLPolicy
 from vip.sim.engine import TrialParams, simulate
 
@@ -41,9 +42,7 @@ def fly_people(people, physics, n_trials: int, duration_s: float, seed: int, rat
 
 def fly_twin(module, name: str, spread: float, physics, n_trials: int, duration_s: float, seed: int) -> dict:
     """One DL network flown as a sampling twin at `spread` (one torch thread: workers share cores)."""
-    import torch
-
-    torch.set_num_threads(1)
+    one_torch_thread()
     return fly(DLPolicy(module, name, stochastic=True, spread=spread), physics, n_trials, duration_s, seed)
 
 

@@ -13,7 +13,6 @@ import time
 from typing import Mapping
 
 import mlflow
-import torch
 
 from vip import solo_flights, tracking
 from vip.config import build_policy, physics_params
@@ -21,6 +20,7 @@ from vip.finetuning.config import check
 from vip.finetuning.fits import FITS
 from vip.finetuning.registration import mark_finetuned, pin_original
 from vip.finetuning.samples import coaching_samples, targets
+from vip.models.threads import one_torch_thread
 from vip.study_models import ALIAS, original_policy_config, registered_name
 
 SOLO_METRICS = ("crashes", "mean_abs_theta_deg", "pct_destab")
@@ -43,7 +43,7 @@ def finetune(cfg: Mapping) -> dict:
     """Fine-tune study assistant `assistant_key` on the coaching samples under `data_dir` and
     register it with alias `hitl`; returns the run's figures and the registered version."""
     key, entry, kind = check(cfg)
-    torch.set_num_threads(1)
+    one_torch_thread()
     t0 = time.perf_counter()
     samples = coaching_samples(cfg["data_dir"], key)
     t = targets(samples, str(cfg["target"]))

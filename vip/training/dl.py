@@ -44,6 +44,7 @@ from vip.data import loaders
 from vip.data.loaders import DataError
 from vip.models.dl_common import HEADS
 from vip.models.recurrent import build
+from vip.models.threads import one_torch_thread
 from vip.models.zoo import (ARCHS, SOURCES, command_for, fmt_seconds, parse_registered_name,  # noqa: F401
                             registered_name, train_command)
 from vip.training import dl_dataset as dd
@@ -257,7 +258,7 @@ def trainer(cfg) -> dict:
     import mlflow
     import torch
 
-    torch.set_num_threads(1)
+    one_torch_thread()
     c = to_container(cfg)
     m, seed, profile = c["model"], int(c["seed"]), c["profile"]
     budget = m["budget"][profile]

@@ -44,6 +44,7 @@ import vip.envs  # noqa: F401  (registers vip/Balance-v0 with gymnasium)
 from vip import metrics, registry
 from vip.config import ConfigError, physics_from, to_container
 from vip.data import loaders
+from vip.models.threads import one_torch_thread
 from vip.policies.rl import RLAssistant, SB3Actor, observation, sb3_class
 from vip.registry import SOLO_CHECK_TAG
 from vip.sim.engine import TrialParams, simulate
@@ -480,7 +481,7 @@ def fit(cfg):
     import mlflow
     import torch
 
-    torch.set_num_threads(1)  # one thread per job: two per job on two cores is ~4× slower
+    one_torch_thread()
     c = _model(cfg)
     m, seed = c["model"], int(c["seed"])
     curves = EpisodeCurves(m["curves"]["rolling_episodes"], m["curves"]["flush_every_episodes"])

@@ -20,10 +20,10 @@ from pathlib import Path
 
 import mlflow
 import pandas as pd
-import torch
 
 from vip import registry, tracking
 from vip.config import ConfigError, physics_params
+from vip.models.threads import one_torch_thread
 from vip.policies.twin_card import card_of_version, twin_card
 from vip.sim.physics import PhysicsParams
 from vip.solo_flights import SoloFlights
@@ -278,7 +278,7 @@ def previous_selection(report: Path) -> Selection | None:
 
 def run(s: Settings) -> Summary | None:
     """Run the stages of `s`, write the summary and log it; returns it (None without a selection table)."""
-    torch.set_num_threads(1)
+    one_torch_thread()
     exp_id = tracking.prepare_store(s.tracking)
     flights = SoloFlights(s.physics, s.n_trials, s.duration_s, s.seed, s.jobs)
     confirm_flights = SoloFlights(s.physics, s.confirm_trials, s.duration_s, s.seed, s.jobs)
