@@ -12,6 +12,7 @@ import mlflow
 import pytest
 
 from vip import tracking
+from vip.mlflow_names import Tag
 
 ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "0", "PYTHONUNBUFFERED": "1"}
 
@@ -85,7 +86,7 @@ def test_only_runs_of_dead_owners_are_ended(tmp_path):
     ids = {}
     for name, owner in owners.items():
         for kind in ("cell", "sweep", "report"):
-            tags = {"vip.kind": kind, **({tracking.OWNER_TAG: owner} if owner else {})}
+            tags = {"vip.kind": kind, **({Tag.OWNER: owner} if owner else {})}
             ids[name, kind] = client.create_run(exp, run_name=f"{name}-{kind}", tags=tags).info.run_id
     try:
         ended = tracking.end_interrupted(exp)

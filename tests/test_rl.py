@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 
 from vip import registry, tracking
 from vip.config import ConfigError, build_policy
+from vip.mlflow_names import Tag
 from vip.models import store as model_store
 from vip.sim.policy import StatelessPolicy
 from vip.policies.rl import observation
@@ -177,9 +178,9 @@ def test_solo_check_tags_the_run_and_the_registered_version(store, capsys, verdi
         assert "solo check FAILED:" in line[0] and "° > 0°" in line[0]
     mv = MlflowClient().get_model_version_by_alias("vip-rl-ddpg", "quick")
     assert str(mv.version) == str(int(result["registered_version"]))
-    assert mv.tags[registry.SOLO_CHECK_TAG] == verdict
+    assert mv.tags[Tag.SOLO_CHECK] == verdict
     run = MlflowClient().get_run(mv.run_id)
-    assert run.info.status == "FINISHED" and run.data.tags[registry.SOLO_CHECK_TAG] == verdict
+    assert run.info.status == "FINISHED" and run.data.tags[Tag.SOLO_CHECK] == verdict
     assert run.data.metrics["solo_check_pass"] == result["solo_check_pass"]
     assert registry.solo_check("models:/vip-rl-ddpg@quick") == verdict
 

@@ -20,6 +20,7 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from vip import metrics
+from vip.mlflow_names import Tag, where
 
 PER_TRIAL_ARTIFACT = "per_trial_metrics.csv"
 
@@ -51,14 +52,14 @@ def fill_differences(experiment_id: str, baseline_key: str) -> int:
     client = MlflowClient()
     runs = client.search_runs(
         [experiment_id],
-        filter_string=f"tags.`vip.baseline_key` = '{baseline_key}' and attributes.status = 'FINISHED'",
+        filter_string=f"{where(Tag.BASELINE_KEY, baseline_key)} and attributes.status = 'FINISHED'",
         order_by=["attributes.start_time DESC"], max_results=10000)
-    solo = next((r for r in runs if r.data.tags.get("vip.assistant") == "none"), None)
+    solo = next((r for r in runs if r.data.tags.get(Tag.ASSISTANT) == "none"), None)
     if solo is None:
         return 0
     solo_id = solo.info.run_id
-    todo = [r for r in runs if r.data.tags.get("vip.assistant") != "none"
-            and r.data.tags.get("vip.diffs_solo_run") != solo_id]
+    todo = [r for r in runs if r.data.tags.get(Tag.ASSISTANT) != "none"
+            and r.data.tags.get(Tag.DIFFS_SOLO_RUN) != solo_id]
     if not todo:
         return 0
     solo_trials = read_per_trial(client, solo_id)
@@ -68,11 +69,11 @@ def fill_differences(experiment_id: str, baseline_key: str) -> int:
         diffs = difference_metrics(read_per_trial(client, r.info.run_id), solo_trials)
         try:  # metrics and the tag in one batch (one transaction in the sqlite store)
             client.log_batch(r.info.run_id, metrics=[Metric(k, v, now, 0) for k, v in diffs.items()],
-                             tags=[RunTag("vip.diffs_solo_run", solo_id)])
+                             tags=[RunTag(Tag.DIFFS_SOLO_RUN, solo_id)])
         except MlflowException:
             # two jobs finishing at once (e.g. the two cell groups of a grid) may fill the same
             # run concurrently; the one that lost the race leaves the other's (equal) values
-            if client.get_run(r.info.run_id).data.tags.get("vip.diffs_solo_run") != solo_id:
+            if client.get_run(r.info.run_id).data.tags.get(Tag.DIFFS_SOLO_RUN) != solo_id:
                 raise
             continue
         updated += 1

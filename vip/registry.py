@@ -22,11 +22,11 @@ import numpy as np
 from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
+from vip.mlflow_names import Tag
 from vip.models import store
 
 TORCH_REQUIREMENTS = ["torch==2.13.0"]
 SB3_REQUIREMENTS = ["stable-baselines3==2.2.1", "gymnasium==0.29.1", *TORCH_REQUIREMENTS]
-SOLO_CHECK_TAG = "vip.solo_check"  # on RL training runs and their registered versions: pass | fail
 
 
 class ModelNotRegistered(RuntimeError):
@@ -92,7 +92,7 @@ def solo_check(uri_or_name: str) -> str | None:
     Raises ModelNotRegistered like `resolve`. Why: a report should mark an assistant that
     cannot fly alone rather than rank it silently beside competent ones."""
     tags = getattr(resolve(uri_or_name), "tags", {}) or {}
-    return tags.get(SOLO_CHECK_TAG)
+    return tags.get(Tag.SOLO_CHECK)
 
 
 def set_alias(name: str, alias: str, version: str | int) -> None:

@@ -41,6 +41,7 @@ from vip.cli import fail  # noqa: E402
 from vip.config import CONF_DIR, to_container  # noqa: E402
 from vip.data.calibration import deflection_probabilities, plot_probabilities  # noqa: E402
 from vip.differences import TABLE_METRICS, first_trials, ranking, table3, trials_per_cell  # noqa: E402
+from vip.mlflow_names import Tag, where
 from vip.plots import phase_plot  # noqa: E402
 from vip.study_report import human_ai_report  # noqa: E402
 from vip.tables import latex, markdown  # noqa: E402
@@ -63,7 +64,7 @@ def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
     if exp is None:
         raise SystemExit(f"vip.report: error: no experiment '{experiment}' in the store; run cells first "
                          "(e.g. make grid)")
-    f = "tags.`vip.kind` = 'cell' and attributes.status = 'FINISHED'"
+    f = f"{where(Tag.KIND, 'cell')} and attributes.status = 'FINISHED'"
     if filter_string:
         f += f" and {filter_string}"
     runs = client.search_runs([exp.experiment_id], filter_string=f, max_results=50000,
@@ -71,12 +72,12 @@ def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
     rows, seen = [], set()
     for r in runs:
         t = r.data.tags
-        if t.get("vip.resume_key") in seen:
+        if t.get(Tag.RESUME_KEY) in seen:
             continue
-        seen.add(t.get("vip.resume_key"))
-        rows.append({"run_id": r.info.run_id, "pilot": t.get("vip.pilot"), "assistant": t.get("vip.assistant"),
-                     "crash_predictor": t.get("vip.crash_predictor"), "seed": int(t.get("vip.seed", 0)),
-                     "baseline_key": t.get("vip.baseline_key"), "resume_key": t.get("vip.resume_key"),
+        seen.add(t.get(Tag.RESUME_KEY))
+        rows.append({"run_id": r.info.run_id, "pilot": t.get(Tag.PILOT), "assistant": t.get(Tag.ASSISTANT),
+                     "crash_predictor": t.get(Tag.CRASH_PREDICTOR), "seed": int(t.get(Tag.SEED, 0)),
+                     "baseline_key": t.get(Tag.BASELINE_KEY), "resume_key": t.get(Tag.RESUME_KEY),
                      "assistant_target": r.data.params.get("assistant._target_", ""),
                      "assistant_model": r.data.params.get("assistant.model", ""),
                      "start_time": r.info.start_time,
@@ -386,7 +387,7 @@ def build(cfg: dict) -> dict:
     source = cfg["tracking"].get("experiment", "vip")  # the report's own run goes to `report_experiment`
     exp_id = tracking.prepare_store({**cfg["tracking"], "experiment": cfg.get("report_experiment") or source})
     with mlflow.start_run(experiment_id=exp_id, run_name=f"report {source}",
-                          tags={"vip.kind": "report", "vip.source_experiment": source}):
+                          tags={Tag.KIND: "report", Tag.SOURCE_EXPERIMENT: source}):
         mlflow.log_metric("n_cells", len(cells))
         mlflow.log_metric("n_trials", len(trials))
         mlflow.log_metrics(summary["metrics"])

@@ -32,6 +32,7 @@ from vip.baseline import fill_differences
 from vip.cli import fail, run_app
 from vip.config import (CONF_DIR, RunConfig, build_policy, cell_overrides, group_choices, group_members,
                         to_container, validate)
+from vip.mlflow_names import Tag
 from vip.models.threads import one_torch_thread
 from vip.registry import parse, resolved_models
 from vip.sensitivity import rule_label
@@ -232,7 +233,7 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             _start_run(client, exp_id, cell, parent, group_id if grouped else None)
             if grouped and group_id is None:
                 group_id = cell.run_id
-                client.set_tag(cell.run_id, "vip.cell_group", group_id)
+                client.set_tag(cell.run_id, Tag.CELL_GROUP, group_id)
         except Exception as e:  # e.g. its params could not be logged: that cell failed
             if cell.run_id is None:
                 raise
@@ -290,26 +291,26 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
 
     rc = cell.rc
     tags = {
-        "vip.kind": "cell",
-        "vip.resume_key": cell.key,
-        "vip.baseline_key": cell.baseline,
-        "vip.pilot": rc.pilot["name"],
-        "vip.assistant": rc.assistant["name"],
-        "vip.crash_predictor": str(cell.cfg.crash_predictor.name),
-        "vip.seed": str(rc.trial.seed),
-        "vip.n_trials": str(rc.trial.n_trials),
-        "vip.rule": rule_label(rc.trial.follow, rc.trial.reaction_delay_s, rc.trial.ref_frame_rate_hz,
+        Tag.KIND: "cell",
+        Tag.RESUME_KEY: cell.key,
+        Tag.BASELINE_KEY: cell.baseline,
+        Tag.PILOT: rc.pilot["name"],
+        Tag.ASSISTANT: rc.assistant["name"],
+        Tag.CRASH_PREDICTOR: str(cell.cfg.crash_predictor.name),
+        Tag.SEED: str(rc.trial.seed),
+        Tag.N_TRIALS: str(rc.trial.n_trials),
+        Tag.RULE: rule_label(rc.trial.follow, rc.trial.reaction_delay_s, rc.trial.ref_frame_rate_hz,
                                rc.trial.acceptance_prob),
-        "vip.profile": str(cell.container.get("profile", "")),
-        "vip.git_commit": tracking.git_commit(),
-        "vip.sweep_id": os.environ.get(tracking.SWEEP_ENV, ""),
-        tracking.OWNER_TAG: tracking.owner(),
+        Tag.PROFILE: str(cell.container.get("profile", "")),
+        Tag.GIT_COMMIT: tracking.git_commit(),
+        Tag.SWEEP_ID: os.environ.get(tracking.SWEEP_ENV, ""),
+        Tag.OWNER: tracking.owner(),
         MLFLOW_RUN_NAME: cell.name,
     }
     for role, version in cell.models.items():  # e.g. vip.assistant_model = vip-rl-sac/3 (what @quick named)
         tags[f"vip.{role}_model"] = version
     if group_id is not None:
-        tags["vip.cell_group"] = group_id
+        tags[Tag.CELL_GROUP] = group_id
     if parent is not None:
         tags[MLFLOW_PARENT_RUN_ID] = parent
     run = client.create_run(exp_id, run_name=cell.name, tags=context_registry.resolve_tags(tags))
@@ -321,7 +322,7 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
 
 def _fail(client, cell: Cell, e: Exception) -> dict:
     """Record a cell FAILED with its error in the `vip.error` tag."""
-    client.set_tag(cell.run_id, "vip.error", f"{type(e).__name__}: {e}"[:5000])
+    client.set_tag(cell.run_id, Tag.ERROR, f"{type(e).__name__}: {e}"[:5000])
     client.set_terminated(cell.run_id, "FAILED")
     print(f"[vip] {cell.name}: FAILED: {type(e).__name__}: {e}", file=sys.stderr)
     return {"failed": str(e)}

@@ -30,6 +30,7 @@ from mlflow.tracking import MlflowClient
 from omegaconf import DictConfig, OmegaConf
 
 from vip.baseline import fill_differences
+from vip.mlflow_names import Tag, where
 
 PARENT_ENV = "VIP_PARENT_RUN_ID"
 LAST_SWEEP: dict = {}  # filled by SweepTracking.on_multirun_end: parent run id and child status counts
@@ -156,7 +157,6 @@ def git_commit() -> str:
         return "unknown"
 
 
-OWNER_TAG = "vip.owner"
 INTERRUPTED = "interrupted"  # the `vip.error` of a run whose process died before it could end it
 OWNED_KINDS = ("sweep", "cell", "train")  # the runs this package creates and ends itself
 
@@ -219,10 +219,10 @@ def end_interrupted(experiment_id: str) -> list[str]:
     for r in client.search_runs([experiment_id], filter_string="attributes.status = 'RUNNING'",
                                 max_results=50000):
         tags = r.data.tags
-        if tags.get("vip.kind") in OWNED_KINDS and owner_alive(tags.get(OWNER_TAG)) is False:
-            client.set_tag(r.info.run_id, "vip.error", INTERRUPTED)
+        if tags.get(Tag.KIND) in OWNED_KINDS and owner_alive(tags.get(Tag.OWNER)) is False:
+            client.set_tag(r.info.run_id, Tag.ERROR, INTERRUPTED)
             client.set_terminated(r.info.run_id, "KILLED")
-            seed = f" seed={tags['vip.seed']}" if "vip.seed" in tags else ""
+            seed = f" seed={tags[Tag.SEED]}" if Tag.SEED in tags else ""
             seed = "" if seed and r.info.run_name.endswith(seed) else seed  # a training run names its seed
             ended.append(f"{r.info.run_name}{seed} ({r.info.run_id})")
     if ended:
@@ -234,7 +234,7 @@ def finished_run_with_key(experiment_id: str | list[str], key: str):
     """The newest FINISHED run with this resume key in the experiment (or experiments), or None."""
     runs = MlflowClient().search_runs(
         [experiment_id] if isinstance(experiment_id, str) else list(experiment_id),
-        filter_string=f"tags.`vip.resume_key` = '{key}' and attributes.status = 'FINISHED'",
+        filter_string=f"{where(Tag.RESUME_KEY, key)} and attributes.status = 'FINISHED'",
         max_results=1,
         order_by=["attributes.start_time DESC"],
     )
@@ -264,9 +264,9 @@ class SweepTracking(Callback):
         sweep_id = Path(sweep_dir).name
         exp_name = OmegaConf.select(config, "experiment_name", default=None)
         run = MlflowClient().create_run(exp_id, run_name=f"sweep {exp_name or ''} {sweep_id}".replace("  ", " "),
-                                        tags={"vip.kind": "sweep", "vip.sweep_id": sweep_id,
-                                              "vip.git_commit": git_commit(), "vip.sweep_dir": sweep_dir,
-                                              OWNER_TAG: owner()})
+                                        tags={Tag.KIND: "sweep", Tag.SWEEP_ID: sweep_id,
+                                              Tag.GIT_COMMIT: git_commit(), Tag.SWEEP_DIR: sweep_dir,
+                                              Tag.OWNER: owner()})
         os.environ[PARENT_ENV] = run.info.run_id
         os.environ[SWEEP_ENV] = sweep_id
         atexit.register(_abandon_parent, run.info.run_id)
@@ -286,7 +286,7 @@ class SweepTracking(Callback):
                 client.set_tag(run_id, f"vip.children_{status.lower()}", str(n))
 
             exp_id = client.get_run(run_id).info.experiment_id
-            for key in sorted({r.data.tags.get("vip.baseline_key") for r in children} - {None}):
+            for key in sorted({r.data.tags.get(Tag.BASELINE_KEY) for r in children} - {None}):
                 fill_differences(exp_id, key)
             client.set_terminated(run_id, "FINISHED")
             LAST_SWEEP.clear()
@@ -303,7 +303,7 @@ UI_METRIC = "diff_crashes"       # an assisted cell's crashes minus its solo bas
 # crashes, the other Table-3 differences, and the tags that tell cells of one pilot apart.
 UI_COLUMNS = ("metrics.`diff_crashes`", "metrics.`diff_p_crashes`", "metrics.`crashes`",
               "metrics.`diff_pct_destab`", "metrics.`diff_mean_abs_theta_deg`",
-              "tags.`vip.rule`", "tags.`vip.seed`", "tags.`vip.n_trials`", "tags.`vip.crash_predictor`")
+              *(f"tags.`{t}`" for t in (Tag.RULE, Tag.SEED, Tag.N_TRIALS, Tag.CRASH_PREDICTOR)))
 # MLflow 3.18's UI keeps a workflow switch (GenAI | Model training) in the browser and shows an
 # experiment as the switch says; the link sets it, as the switch itself does, to model training.
 UI_WORKFLOW = "machine_learning"
@@ -316,8 +316,8 @@ def ui_search(pilot: str | None, metric: str = UI_METRIC) -> dict:
     """The runs table's search of a link: one pilot's cells (the sweeps' parent runs left out),
     `metric` lowest first — the assistants that remove the most crashes on top, the solo cell
     (which has no difference) last. Keys as the UI writes them into its address."""
-    where = "tags.`vip.kind` = 'cell'" + (f" and tags.`vip.pilot` = '{pilot}'" if pilot else "")
-    return {"searchFilter": where, "orderByKey": f"metrics.`{metric}`", "orderByAsc": True}
+    clause = where(Tag.KIND, "cell") + (f" and {where(Tag.PILOT, pilot)}" if pilot else "")
+    return {"searchFilter": clause, "orderByKey": f"metrics.`{metric}`", "orderByAsc": True}
 
 
 def _runs_page(base: str, experiment_id: str, params: Mapping) -> str:
@@ -368,10 +368,10 @@ def ui_links(uri: str, experiment: str = UI_EXPERIMENT, pilot: str | None = None
     if exp is None:
         return lines + [f"  (no experiment '{experiment}' in the store yet: make grid fills it)"]
     if pilot is None:
-        cells = "tags.`vip.kind` = 'cell'"
-        found = (client.search_runs([exp.experiment_id], f"{cells} and tags.`vip.pilot` = '{UI_PILOT}'", max_results=1)
+        cells = where(Tag.KIND, "cell")
+        found = (client.search_runs([exp.experiment_id], f"{cells} and {where(Tag.PILOT, UI_PILOT)}", max_results=1)
                  or client.search_runs([exp.experiment_id], cells, max_results=1))
-        pilot = found[0].data.tags.get("vip.pilot") if found else UI_PILOT
+        pilot = found[0].data.tags.get(Tag.PILOT) if found else UI_PILOT
     return lines + [f"  {experiment}, pilot {pilot}, assistants by crash difference (assisted − solo, lowest first):",
                     f"  {ui_view_url(client, exp.experiment_id, pilot, base)}"]
 

@@ -20,6 +20,7 @@ from vip.finetuning.config import check
 from vip.finetuning.fits import FITS
 from vip.finetuning.registration import mark_finetuned, pin_original
 from vip.finetuning.samples import coaching_samples, targets
+from vip.mlflow_names import Tag
 from vip.models.threads import one_torch_thread
 from vip.study_models import ALIAS, original_policy_config, registered_name
 
@@ -54,9 +55,9 @@ def finetune(cfg: Mapping) -> dict:
     before = build_policy(original_policy_config(entry), "assistant")
     mlflow.end_run()
     with mlflow.start_run(experiment_id=exp_id, run_name=f"finetune {key} ({label})",
-                          tags={"vip.kind": "finetune", "vip.study": str(cfg["study"]["name"]), "vip.assistant": key,
-                                "vip.assistant_kind": kind, "vip.registered_name": name,
-                                "vip.git_commit": tracking.git_commit()}):
+                          tags={Tag.KIND: "finetune", Tag.STUDY: str(cfg["study"]["name"]), Tag.ASSISTANT: key,
+                                Tag.ASSISTANT_KIND: kind, Tag.REGISTERED_NAME: name,
+                                Tag.GIT_COMMIT: tracking.git_commit()}):
         people = samples.people
         mlflow.log_params({"assistant": key, "label": label, "kind": kind, "data_dir": str(cfg["data_dir"]),
                            "target": cfg["target"], "participants": ",".join(people)[:6000]})

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Mapping
 
+from vip.mlflow_names import Tag
 from vip.play import store
 
 
@@ -23,10 +24,10 @@ def task_logger(cfg: Mapping):
     def log(info: dict) -> None:
         frame, metas = store.load_task(info["folder"])
         agg = metrics.aggregate(metrics.per_trial(frame)) if len(frame) else {}
-        tags = {"vip.kind": "human_task", "vip.study": str(cfg["study"].get("name")),
-                "vip.participant": info["participant"], "vip.session": str(info["session"]),
-                "vip.task": info["task"], "vip.assistant": str(info["assistant_key"]),
-                "vip.assistant_version": info["assistant_version"], "vip.git_commit": tracking.git_commit()}
+        tags = {Tag.KIND: "human_task", Tag.STUDY: str(cfg["study"].get("name")),
+                Tag.PARTICIPANT: info["participant"], Tag.SESSION: str(info["session"]),
+                Tag.TASK: info["task"], Tag.ASSISTANT: str(info["assistant_key"]),
+                Tag.ASSISTANT_VERSION: info["assistant_version"], Tag.GIT_COMMIT: tracking.git_commit()}
         mlflow.end_run()
         with mlflow.start_run(experiment_id=exp_id, run_name=f"{info['participant']}/s{info['session']}/{info['task']}",
                               tags=tags):

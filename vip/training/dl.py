@@ -42,6 +42,7 @@ from vip import registry
 from vip.config import ConfigError, to_container
 from vip.data import loaders
 from vip.data.loaders import DataError
+from vip.mlflow_names import Tag
 from vip.models.dl_common import HEADS
 from vip.models.recurrent import build
 from vip.models.threads import one_torch_thread
@@ -282,7 +283,7 @@ def trainer(cfg) -> dict:
         module = warm_start(module, str(m["init_from"]))
     else:
         module.fit_normalization(*dd.input_statistics(splits["train"], seed=seed, residual=module.residual))
-    mlflow.set_tags({"vip.registered_name": name, "vip.train_command": cmd})
+    mlflow.set_tags({Tag.REGISTERED_NAME: name, Tag.TRAIN_COMMAND: cmd})
     mlflow.log_params({"n_train_windows": len(splits["train"]), "n_validation_windows": len(splits["validation"]),
                        "n_test_windows": len(splits["test"]), "n_steps": module.n_steps,
                        "n_future": splits["train"].n_future, "sample_rate_hz": rate})

@@ -14,6 +14,7 @@ from omegaconf import DictConfig
 from vip import tracking
 from vip.cli import fail
 from vip.config import ConfigError, resolve_target, to_container
+from vip.mlflow_names import Tag
 from vip.models import store
 from vip.registry import ModelNotRegistered, alias_run_versions
 
@@ -88,15 +89,15 @@ def train(cfg: DictConfig) -> dict:
     mlflow.end_run()
     with mlflow.start_run(experiment_id=exp_id, run_name=registered + (f" seed={seed}" if seed else ""),
                           parent_run_id=parent, nested=parent is not None,
-                          tags={"vip.kind": "train", "vip.model": name, "vip.registered_name": registered,
-                                "vip.seed": str(seed), "vip.resume_key": key,
-                                "vip.profile": c["profile"], "vip.git_commit": tracking.git_commit(),
-                                tracking.OWNER_TAG: tracking.owner()}) as run:
+                          tags={Tag.KIND: "train", Tag.MODEL: name, Tag.REGISTERED_NAME: registered,
+                                Tag.SEED: str(seed), Tag.RESUME_KEY: key,
+                                Tag.PROFILE: c["profile"], Tag.GIT_COMMIT: tracking.git_commit(),
+                                Tag.OWNER: tracking.owner()}) as run:
         mlflow.log_params(tracking.flatten(c))
         try:
             result = trainer(cfg) or {}
         except Exception as e:
-            mlflow.set_tag("vip.error", f"{type(e).__name__}: {e}"[:5000])
+            mlflow.set_tag(Tag.ERROR, f"{type(e).__name__}: {e}"[:5000])
             mlflow.end_run("FAILED")
             if parent is None:
                 if isinstance(e, ModelNotRegistered):  # a missing or pickled model.init_from: one line

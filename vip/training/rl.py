@@ -44,9 +44,9 @@ import vip.envs  # noqa: F401  (registers vip/Balance-v0 with gymnasium)
 from vip import metrics, registry
 from vip.config import ConfigError, physics_from, to_container
 from vip.data import loaders
+from vip.mlflow_names import Tag
 from vip.models.threads import one_torch_thread
 from vip.policies.rl import RLAssistant, SB3Actor, observation, sb3_class
-from vip.registry import SOLO_CHECK_TAG
 from vip.sim.engine import TrialParams, simulate
 
 ALGOS = {  # kind → SB3 algorithm that holds the result
@@ -495,7 +495,7 @@ def fit(cfg):
     figures["solo_check_pass"] = float(passed)
     print(f"[vip] train/{m['name']}: {line}")
     verdict = SOLO_CHECK_VALUES[passed]
-    mlflow.set_tags({SOLO_CHECK_TAG: verdict, f"{SOLO_CHECK_TAG}_detail": line})
+    mlflow.set_tags({Tag.SOLO_CHECK: verdict, f"{Tag.SOLO_CHECK}_detail": line})
     mlflow.log_metrics({k: v for k, v in figures.items() if math.isfinite(v)})
     tags, description = version_tags(m, c["profile"], seed, figures, verdict, line)
     mv = registry.log_sb3(model, m, c["profile"], tags=tags, description=description,
@@ -517,7 +517,7 @@ def version_tags(m: Mapping, profile: str, seed: int, figures: Mapping, verdict:
     budget = m["budget"][profile]
     command = f"python -m vip.train model=rl/{m['name']} profile={profile}"
     rate = 1.0 / float(m["env"]["kwargs"]["control_dt_s"])
-    tags = {SOLO_CHECK_TAG: verdict, f"{SOLO_CHECK_TAG}_detail": line, "algo": m["algo"],
+    tags = {Tag.SOLO_CHECK: verdict, f"{Tag.SOLO_CHECK}_detail": line, "algo": m["algo"],
             "sb3_algo": ALGOS[m["algo"]], "sample_rate_hz": f"{rate:g}", "seed": str(seed), "profile": profile,
             **{k: str(budget[k]) for k in BUDGET_KEYS[m["algo"]]},
             "solo_crashes": f"{figures['solo_crashes']:g}",

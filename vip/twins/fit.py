@@ -19,6 +19,7 @@ from omegaconf import open_dict
 
 from vip.config import CONF_DIR
 from vip import registry
+from vip.mlflow_names import Tag
 from vip.training import job
 from vip.models.zoo import fmt_seconds, parse_registered_name
 from vip.policies.twin_card import TwinCard
@@ -76,7 +77,7 @@ def train(overrides: list[str], sections: dict[str, dict]) -> Trained:
     if "skipped" in out:  # already trained with this config and data: reuse that run's model
         client = MlflowClient()
         run = client.get_run(out["skipped"])
-        name = run.data.tags["vip.registered_name"]
+        name = run.data.tags[Tag.REGISTERED_NAME]
         mv = client.search_model_versions(f"name = '{name}' and run_id = '{run.info.run_id}'")[0]
         out = {"registered_name": name, "version": str(mv.version), **run.data.metrics}
     return Trained(registered_name=out["registered_name"], version=str(out["version"]),

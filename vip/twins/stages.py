@@ -23,6 +23,7 @@ import pandas as pd
 
 from vip import registry, tracking
 from vip.config import ConfigError, physics_params
+from vip.mlflow_names import Tag
 from vip.models.threads import one_torch_thread
 from vip.policies.twin_card import card_of_version, twin_card
 from vip.sim.physics import PhysicsParams
@@ -304,7 +305,7 @@ def run(s: Settings) -> Summary | None:
                       ref_ids=refs.ids, trained=trained, fidelity=fidelity)
     write_report(s.report, summary)
     with mlflow.start_run(experiment_id=exp_id, run_name="select_pilots",
-                          tags={"vip.kind": "select_pilots", "vip.git_commit": tracking.git_commit()}):
+                          tags={Tag.KIND: "select_pilots", Tag.GIT_COMMIT: tracking.git_commit()}):
         mlflow.log_params({"physics": s.physics_name, "n_trials": s.n_trials, "duration_s": s.duration_s,
                            "seed": s.seed, "profile": s.profile, "stages": ",".join(s.stages)})
         mlflow.log_artifact(str(s.report))

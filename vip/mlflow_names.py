@@ -1,0 +1,42 @@
+"""The names this project writes into MLflow, stated once: run tags, and the filter clause that
+finds runs by one. Every writer and reader of a tag uses these, so a renamed tag cannot leave a
+reader behind (the report, the resume check and the UI link all search by tag)."""
+from __future__ import annotations
+
+
+class Tag:
+    """Run tags (prefix `vip.`); cells, training runs, sweeps, reports and study tasks carry them."""
+
+    KIND = "vip.kind"                      # cell | train | sweep | report | select_pilots | finetune | human_task
+    RESUME_KEY = "vip.resume_key"          # hash of a run's semantic config: a FINISHED run with it is not redone
+    BASELINE_KEY = "vip.baseline_key"      # a cell's solo counterpart's key (assisted − solo differences)
+    DIFFS_SOLO_RUN = "vip.diffs_solo_run"  # the solo run an assisted cell's differences were computed against
+    PILOT = "vip.pilot"
+    ASSISTANT = "vip.assistant"
+    CRASH_PREDICTOR = "vip.crash_predictor"
+    SEED = "vip.seed"
+    N_TRIALS = "vip.n_trials"
+    RULE = "vip.rule"                      # the pilot-response rule's label (vip.sensitivity.rule_label)
+    PROFILE = "vip.profile"
+    GIT_COMMIT = "vip.git_commit"
+    SWEEP_ID = "vip.sweep_id"
+    SWEEP_DIR = "vip.sweep_dir"
+    CELL_GROUP = "vip.cell_group"
+    ERROR = "vip.error"                    # why a run FAILED or was KILLED
+    OWNER = "vip.owner"                    # host:pid of the process that writes a RUNNING run
+    MODEL = "vip.model"
+    REGISTERED_NAME = "vip.registered_name"
+    TRAIN_COMMAND = "vip.train_command"
+    SOLO_CHECK = "vip.solo_check"          # RL training runs and their versions: pass | fail
+    SOURCE_EXPERIMENT = "vip.source_experiment"
+    STUDY = "vip.study"
+    PARTICIPANT = "vip.participant"
+    SESSION = "vip.session"
+    TASK = "vip.task"
+    ASSISTANT_KIND = "vip.assistant_kind"
+    ASSISTANT_VERSION = "vip.assistant_version"
+
+
+def where(tag: str, value: str) -> str:
+    """The search_runs filter clause `tags.`<tag>` = '<value>'`."""
+    return f"tags.`{tag}` = '{value}'"
