@@ -26,8 +26,8 @@ FEATURES = ("crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean
 def fly(policy, physics, n_trials: int, duration_s: float, seed: int) -> dict:
     """Solo metrics of one pilot (crashes summed over the trials, the rest averaged)."""
     log = simulate(physics, TrialParams(n_trials=n_trials, duration_s=duration_s, seed=seed), policy)
-    per = metrics.per_trial(log.to_frame())
-    return {k: float(per[k].sum() if k == "crashes" else per[k].mean()) for k in FEATURES}
+    cell = metrics.aggregate(metrics.per_trial(log.to_frame()))
+    return {k: cell[k] for k in FEATURES}
 
 
 def fly_people(people, physics, n_trials: int, duration_s: float, seed: int, rate_hz: float = 50.0) -> pd.DataFrame:

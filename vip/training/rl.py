@@ -41,13 +41,12 @@ from typing import Any, Mapping
 import numpy as np
 
 import vip.envs  # noqa: F401  (registers vip/Balance-v0 with gymnasium)
-from vip import metrics, registry
+from vip import registry, solo_flights
 from vip.config import ConfigError, physics_from, to_container
 from vip.data import loaders
 from vip.mlflow_names import Tag
 from vip.models.threads import one_torch_thread
 from vip.policies.rl import RLAssistant, SB3Actor, observation, sb3_class
-from vip.sim.engine import TrialParams, simulate
 
 ALGOS = {  # kind → SB3 algorithm that holds the result
     "sac": "sac", "ddpg": "ddpg", "sac_bc": "sac", "ddpg_bc": "ddpg", "sac_airl": "sac",
@@ -456,11 +455,9 @@ RECIPES = {"sac": _train_rl, "ddpg": _train_rl, "sac_bc": _train_bc, "ddpg_bc": 
 
 def fly_solo(model, physics: Mapping | None, evaluate: Mapping) -> dict[str, float]:
     """The deterministic policy as a pilot in the engine (no assistant): crashes and mean |θ|."""
-    pilot = RLAssistant(SB3Actor(model.policy), name="rl")
-    trial = TrialParams(n_trials=int(evaluate["n_trials"]), duration_s=float(evaluate["duration_s"]),
-                        seed=int(evaluate["seed"]))
-    agg = metrics.aggregate(metrics.per_trial(simulate(physics_from(physics), trial, pilot).to_frame()))
-    return {"solo_crashes": float(agg["crashes"]), "solo_mean_abs_theta_deg": float(agg["mean_abs_theta_deg"])}
+    flown = solo_flights.fly(RLAssistant(SB3Actor(model.policy), name="rl"), physics_from(physics),
+                             int(evaluate["n_trials"]), float(evaluate["duration_s"]), int(evaluate["seed"]))
+    return {"solo_crashes": flown["crashes"], "solo_mean_abs_theta_deg": flown["mean_abs_theta_deg"]}
 
 
 def solo_check(figures: Mapping, evaluate: Mapping) -> tuple[bool, str]:
