@@ -18,7 +18,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | md5sum | cut -c1-12)
 export MLFLOW_DISABLE_TELEMETRY := true
 
 .DEFAULT_GOAL := help
-.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report models pilots grid grid-full sensitivity report clean
+.PHONY: help setup smoke reproduce test test-slow test-server bench ui server server-stop hitl-sim play data data-report models pilots grid grid-full sensitivity rules report clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
@@ -58,6 +58,10 @@ grid: ## the digital-twins study: 6 pilots × (21 assistants + solo), GRID_TRIAL
 
 sensitivity: ## the answer under 11 pilot-response rules: 6 twins × 9 assistants, 10 trials per cell
 	$(PY) -m vip.run -m experiment=digital_twins_sensitivity profile=$(PROFILE) $(RUN_ARGS)
+
+rules: ## three other pilot-response rules at the grid's trials per cell (lagged 0.4 s, onset 0.4 s, REF's at 20 frames/s) → outputs/reports_rules/
+	$(PY) -m vip.run -m experiment=digital_twins_sensitivity response=lagged_0.4,onset_0.4,ref_20 trial.n_trials=$(GRID_TRIALS) tracking.experiment=digital_twins_rules profile=$(PROFILE) $(RUN_ARGS)
+	$(PY) -m vip.report sensitivity_experiment=digital_twins_rules out_dir=outputs/reports_rules
 
 grid-full: ## the appendix grid (26 assistants): trains the five extra DL assistants, then runs it
 	$(PY) -m vip.train -m experiment=dl_zoo_extra profile=$(PROFILE)

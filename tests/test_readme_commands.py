@@ -75,7 +75,7 @@ HOW: dict[str, tuple[str, list[str]]] = {
     "python -m vip.report": ("pipeline", []),
     "python -m vip.play +study=human_ai session=1 participant=P01": ("pipeline", STUDY_PLAY),
     "python -m vip.finetune assistant=A data=outputs/human_ai": ("pipeline", []),
-    "python -m vip.play +study=human_ai session=2 participant=P01": ("pipeline", [*STUDY_PLAY, "survey=false"]),
+    "python -m vip.play +study=human_ai session=2 participant=P17": ("pipeline", [*STUDY_PLAY, "survey=false"]),
     "python -m vip.report study=human_ai": ("pipeline", []),
     "make hitl-sim": ("pipeline", []),
     "make reproduce PROFILE=paper": ("pipeline-dry", []),
@@ -86,6 +86,7 @@ HOW: dict[str, tuple[str, list[str]]] = {
     "make grid": ("pipeline-dry", []),
     "make grid-full": ("pipeline-dry", []),
     "make sensitivity": ("pipeline-dry", []),
+    "make rules": ("pipeline-dry", []),
     "make report": ("pipeline-dry", []),
     "make data-report": ("pipeline-dry", []),
     "make server": ("pipeline-dry", []),
@@ -95,7 +96,7 @@ HOW: dict[str, tuple[str, list[str]]] = {
 # chain; each is exercised for real elsewhere: `make reproduce PROFILE=paper` is the quick chain
 # at the paper's budgets, `make ui`/`make server` start servers (tests/test_scale_out.py runs the
 # tracking server; the UI test opens the UI), `make bench` runs benchmarks (they print, never assert);
-# `make smoke`, `make grid`, `make sensitivity`, `make pilots` and `make report` are steps that
+# `make smoke`, `make grid`, `make sensitivity`, `make rules`, `make pilots` and `make report` are steps that
 # `make reproduce` (or their `python -m` lines) run for real, `make grid-full` is the appendix grid,
 # `make data-report` the calibration (its report runs in tests/test_data_synthetic.py, slow).
 

@@ -26,8 +26,9 @@ def registered_name(entry: Mapping) -> str:
     raise ConfigError(f"study assistant {entry.get('label')!r} has no registered model: set registered_name")
 
 
-def finetuned_policy_config(entry: Mapping, alias: str = ALIAS) -> dict:
-    """The policy config of the assistant's fine-tuned version (alias `hitl`)."""
+def finetuned_policy_config(entry: Mapping, alias: str = ALIAS, command: str | None = None) -> dict:
+    """The policy config of the assistant's fine-tuned version (alias `hitl`). `command`: what makes
+    that version (`vip.finetune …`), named by the error when it is not registered yet."""
     if entry.get("finetuned_policy"):
         return dict(entry["finetuned_policy"])
     pol = dict(entry["policy"])
@@ -37,6 +38,8 @@ def finetuned_policy_config(entry: Mapping, alias: str = ALIAS) -> dict:
                 "sample_rate_hz": pol.get("sample_rate_hz", 50.0)}
     pol["model"] = uri
     pol["name"] = f"{pol.get('name', 'assistant')}_{alias}"
+    if command:
+        pol["train_command"] = command
     return pol
 
 

@@ -89,7 +89,9 @@ def policy_config(study: Mapping, key: str, version: str | None = None) -> dict:
     if version is None:
         return original_policy_config(entry)
 
-    return finetuned_policy_config(entry, alias=version)
+    command = (f"python -m vip.finetune study={study['name']} assistant={key} data={study['out_dir']} "
+               "(after someone's session-1 coaching of it)")
+    return finetuned_policy_config(entry, alias=version, command=command)
 
 
 def session_seed(study: Mapping, participant: str, session: int) -> int:
