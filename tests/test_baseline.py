@@ -6,8 +6,9 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from vip import tracking
-from vip.baseline import PER_TRIAL_ARTIFACT, fill_differences
+from vip.baseline import fill_differences
 from vip.metrics import METRICS
+from vip.mlflow_names import Artifact
 
 
 def _cell(client, exp_id, tmp_path, assistant, shift):
@@ -17,7 +18,7 @@ def _cell(client, exp_id, tmp_path, assistant, shift):
                          index=pd.Index(range(4), name="trial"))
     folder = tmp_path / run.info.run_id
     folder.mkdir()
-    frame.to_csv(folder / PER_TRIAL_ARTIFACT)
+    frame.to_csv(folder / Artifact.PER_TRIAL)
     client.log_artifacts(run.info.run_id, str(folder))
     client.set_terminated(run.info.run_id, "FINISHED")
     return run.info.run_id

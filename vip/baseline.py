@@ -20,14 +20,12 @@ from mlflow.exceptions import MlflowException
 from mlflow.tracking import MlflowClient
 
 from vip import metrics
-from vip.mlflow_names import Tag, where
-
-PER_TRIAL_ARTIFACT = "per_trial_metrics.csv"
+from vip.mlflow_names import Artifact, Tag, where
 
 
 def read_per_trial(client: MlflowClient, run_id: str) -> pd.DataFrame:
     with tempfile.TemporaryDirectory() as tmp:
-        path = client.download_artifacts(run_id, PER_TRIAL_ARTIFACT, tmp)
+        path = client.download_artifacts(run_id, Artifact.PER_TRIAL, tmp)
         return pd.read_csv(path, index_col="trial")
 
 

@@ -1,5 +1,5 @@
-"""The names this project writes into MLflow, stated once: run tags, and the filter clause that
-finds runs by one. Every writer and reader of a tag uses these, so a renamed tag cannot leave a
+"""The names this project writes into MLflow, stated once: run tags, a cell's artifacts, and the
+filter clause that finds runs by a tag. Every writer and reader of a tag uses these, so a renamed tag cannot leave a
 reader behind (the report, the resume check and the UI link all search by tag)."""
 from __future__ import annotations
 
@@ -35,6 +35,14 @@ class Tag:
     TASK = "vip.task"
     ASSISTANT_KIND = "vip.assistant_kind"
     ASSISTANT_VERSION = "vip.assistant_version"
+
+
+class Artifact:
+    """A cell run's artifacts (vip.run writes them; the differences and the report read them back)."""
+
+    PER_TRIAL = "per_trial_metrics.csv"   # one row per trial: the metrics of vip.metrics.per_trial
+    TRIAL_LOG = "trials.parquet"          # the per-step trial log (tracking.log_trials)
+    PHASE_PLOT = "phase_plot.png"         # θ–ω of the first trial (tracking.log_plots)
 
 
 def where(tag: str, value: str) -> str:

@@ -41,7 +41,7 @@ from vip.cli import fail  # noqa: E402
 from vip.config import CONF_DIR, to_container  # noqa: E402
 from vip.data.calibration import deflection_probabilities, plot_probabilities  # noqa: E402
 from vip.differences import TABLE_METRICS, first_trials, ranking, table3, trials_per_cell  # noqa: E402
-from vip.mlflow_names import Tag, where
+from vip.mlflow_names import Artifact, Tag, where
 from vip.plots import phase_plot  # noqa: E402
 from vip.study_report import human_ai_report  # noqa: E402
 from vip.tables import latex, markdown  # noqa: E402
@@ -256,7 +256,7 @@ def trial_log(run_id: str) -> pd.DataFrame:
     from mlflow.tracking import MlflowClient
 
     with tempfile.TemporaryDirectory() as tmp:
-        return pd.read_parquet(MlflowClient().download_artifacts(run_id, "trials.parquet", tmp))
+        return pd.read_parquet(MlflowClient().download_artifacts(run_id, Artifact.TRIAL_LOG, tmp))
 
 
 def phase_plots(cells: pd.DataFrame, rank: pd.DataFrame, out: Path) -> list[Path]:

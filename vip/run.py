@@ -32,7 +32,7 @@ from vip.baseline import fill_differences
 from vip.cli import fail, run_app
 from vip.config import (CONF_DIR, RunConfig, build_policy, cell_overrides, group_choices, group_members,
                         to_container, validate)
-from vip.mlflow_names import Tag
+from vip.mlflow_names import Artifact, Tag
 from vip.models.threads import one_torch_thread
 from vip.registry import parse, resolved_models
 from vip.sensitivity import rule_label
@@ -341,13 +341,13 @@ def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timing
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(container)))
-        per_trial.to_csv(tmp / "per_trial_metrics.csv")
+        per_trial.to_csv(tmp / Artifact.PER_TRIAL)
         if tracking_cfg.get("log_trials", True):
-            log.save(tmp / "trials.parquet")
+            log.save(tmp / Artifact.TRIAL_LOG)
         if tracking_cfg.get("log_plots", True):
             from vip.plots import phase_plot  # lazy: matplotlib (~1 s), only for cells that plot
 
-            phase_plot(frame, tmp / "phase_plot.png",
+            phase_plot(frame, tmp / Artifact.PHASE_PLOT,
                        title=f"{cfg.pilot.name} / {cfg.assistant.name} (seed {cfg.trial.seed})")
         client.log_artifacts(run_id, str(tmp))
 
