@@ -94,7 +94,6 @@ play: setup ## interactive VIP for a person (joystick or arrow keys)
 	$(PY) -m vip.play
 
 bench: setup ## benchmarks: engine (wall vs network forward time), inference runtimes, data generation, per-cell analysis, real-clock loop
-	$(PY) -m pip install -q -e ".[bench]"
 	$(PY) benchmarks/engine.py
 	$(PY) benchmarks/inference.py --skip compile
 	$(PY) benchmarks/data_generation.py

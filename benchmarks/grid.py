@@ -11,7 +11,9 @@ Cells simulated together (a cell group, `assistants=[...]`; tag `vip.cell_group`
 the group's first run start → last run end, divided by its cells, is each cell's wall; a cell
 run alone has its own run start → end. Σ simulate is the sum of the runs' `time_simulate_s`
 (a grouped cell's share of its group's one engine call, so the shares add up to the calls).
-Usage: python benchmarks/grid.py [--experiment digital_twins] [--trials 3 30] [--workers 2] [-- override ...]
+`--runtime torch|onnx|auto` runs the sweep with `inference.runtime=<runtime>` (without it: the
+config's default), so the grid can be timed under each runtime.
+Usage: python benchmarks/grid.py [--experiment digital_twins] [--trials 3 30] [--workers 2] [--runtime onnx] [-- override ...]
 e.g. python benchmarks/grid.py --trials 3 -- 'assistants=[none,sac],[ddpg,pd]'
 """
 from __future__ import annotations
@@ -23,6 +25,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from vip.policies.inference import RUNTIMES
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -64,9 +68,12 @@ def main() -> None:
     ap.add_argument("--experiment", default="digital_twins")
     ap.add_argument("--trials", type=int, nargs="+", default=[3, 30])
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--runtime", choices=RUNTIMES, help="inference.runtime of the sweep (default: the config's)")
     ap.add_argument("extra", nargs="*", help="more Hydra overrides")
     a = ap.parse_args()
-    results = {n: sweep(a.experiment, n, a.workers, a.extra) for n in a.trials}
+    extra = [*([f"inference.runtime={a.runtime}"] if a.runtime else []), *a.extra]
+    print(f"inference.runtime: {a.runtime or 'the config default'}")
+    results = {n: sweep(a.experiment, n, a.workers, extra) for n in a.trials}
     print(f"{'trials':>6} {'cells':>6} {'groups':>6} {'wall s':>8} {'cell mean s':>11} {'cell max s':>10} "
           f"{'simulate s':>10} {'outside sim':>11} {'networks':>9} {'floor s':>8}  network s (pilot / assistant / crash)")
     for n, r in results.items():

@@ -8,7 +8,7 @@ prints the median time per call of
   eager      torch fp32 under inference_mode (what the engine does)
   script     TorchScript, traced and frozen
   compile    torch.compile (inductor; compiled once per batch size, compile time not counted)
-  onnx       ONNX Runtime, one intra-op thread (needs `pip install -e .[bench]`)
+  onnx       ONNX Runtime, one thread: the session `inference.runtime=onnx` runs (vip.policies.onnx_runtime)
   bf16       torch eager under CPU autocast to bfloat16 (reduced precision)
 
 as a ratio to eager, and the largest |output − eager output| over the batch. A runtime may be
@@ -19,7 +19,6 @@ One torch thread, as in the grid's workers. Usage:
 from __future__ import annotations
 
 import argparse
-import io
 import statistics
 import time
 import warnings
@@ -88,19 +87,12 @@ def runtimes(module: nn.Module, x: torch.Tensor, skip: set[str]) -> dict:
         out["compile"] = torch.compile(module, dynamic=False)
     if "onnx" not in skip:
         try:
-            import onnxruntime as ort
-        except ImportError:
-            out["onnx"] = "onnxruntime not installed (pip install -e .[bench])"
+            from vip.policies.onnx_runtime import session
+        except ImportError as e:
+            out["onnx"] = str(e)
         else:
-            buf = io.BytesIO()
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                torch.onnx.export(module, (x,), buf, input_names=["x"], output_names=["y"], dynamo=False,
-                                  dynamic_axes={"x": {0: "batch"}, "y": {0: "batch"}})
-            opts = ort.SessionOptions()
-            opts.intra_op_num_threads = opts.inter_op_num_threads = 1
-            sess = ort.InferenceSession(buf.getvalue(), opts, providers=["CPUExecutionProvider"])
-            out["onnx"] = lambda t: sess.run(None, {"x": t.numpy()})[0]
+            sess = session(module, (x.numpy(),))
+            out["onnx"] = lambda t: sess.run(None, {"x0": t.numpy()})[0]
     if "bf16" not in skip:
         def bf16(t, m=module):
             with torch.autocast("cpu", dtype=torch.bfloat16):

@@ -28,6 +28,17 @@ profile: quick
 # per cell, the same run (config, resume key) the cell gets as a job of its own.
 pilots: null
 assistants: null
+# How the cells' networks (DL pilots and assistants, SB3 actors, the crash GRU) are evaluated:
+# torch (eager fp32, the reference), onnx (ONNX Runtime, fp32, CPU, one thread; each network
+# exported in memory when its cell group is built) or auto (per architecture, the runtime `auto`
+# names; an architecture it does not list: torch). A runtime other than torch is part of the
+# cells' resume and baseline keys (vip.run.semantic_config); torch cells keep the keys they had.
+inference:
+  runtime: torch
+  # benchmarks/inference.py (2-core machine under load): ONNX Runtime 1.7–2.3× faster for the LSTM
+  # pilots, slower than eager for the RNN at 30 and 330 rows, no gain for the crash GRU at 330;
+  # the other architectures stay torch until an idle-machine measurement says otherwise
+  auto: {lstm: onnx, rnn: torch, crash_gru: torch}
 
 hydra:
   run:

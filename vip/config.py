@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import importlib.util
 import itertools
 import math
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from typing import Any, Mapping
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
+from vip.policies.inference import ARCHITECTURES, PER_NETWORK, RUNTIMES, Inference
 from vip.sim.engine import TrialParams
 from vip.sim.physics import PhysicsParams
 from vip.sim.trigger import FOLLOW, GateParams
@@ -151,6 +153,31 @@ def crash_predictor_spec(section: Mapping) -> CrashPredictorSpec:
     evaluate = s.pop("evaluate", "gated")
     _check(evaluate in ("gated", "always"), "crash_predictor.evaluate", evaluate, "'gated' or 'always'")
     return CrashPredictorSpec(g, evaluate, target, s)
+
+
+INFERENCE_KEYS = ("runtime", "auto")
+ONNX_PACKAGES = ("onnxruntime", "onnx")  # the session and the exporter (vip.policies.onnx_runtime)
+
+
+def inference_settings(section: Mapping | None) -> Inference:
+    """The `inference` section (conf/config.yaml): how a cell's networks are evaluated."""
+    _check(isinstance(section, Mapping), "inference", section, "a section with runtime and auto (conf/config.yaml)")
+    for key in section:
+        if key not in INFERENCE_KEYS:
+            raise ConfigError(f"inference.{key} is not a known key: expected one of {', '.join(INFERENCE_KEYS)}")
+    runtime, auto = section.get("runtime"), section.get("auto")
+    _check(runtime in RUNTIMES, "inference.runtime", runtime, f"one of {', '.join(RUNTIMES)}")
+    _check(isinstance(auto, Mapping), "inference.auto", auto, f"a mapping of architecture → {' or '.join(PER_NETWORK)}")
+    for arch, choice in auto.items():
+        if arch not in ARCHITECTURES:
+            raise ConfigError(f"inference.auto.{arch} is not a known key: expected one of {', '.join(ARCHITECTURES)}")
+        _check(choice in PER_NETWORK, f"inference.auto.{arch}", choice, " or ".join(PER_NETWORK))
+    settings = Inference(runtime=runtime, auto=dict(auto))
+    if settings.needs_onnx():
+        missing = [m for m in ONNX_PACKAGES if importlib.util.find_spec(m) is None]
+        _check(not missing, "inference.runtime", runtime,
+               f"torch here: {' and '.join(missing)} not installed (install vip's dependencies: pip install -e .)")
+    return settings
 
 
 def resolve_target(path: str, key: str):
@@ -286,6 +313,7 @@ class RunConfig:
     pilot: dict
     assistant: dict
     tracking: dict
+    inference: Inference
     force: bool = False
 
 
@@ -310,5 +338,6 @@ def validate(cfg: DictConfig | Mapping) -> RunConfig:
         pilot=c["pilot"],
         assistant=c["assistant"],
         tracking=c["tracking"],
+        inference=inference_settings(c.get("inference")),
         force=bool(c.get("force", False)),
     )

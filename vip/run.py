@@ -32,6 +32,7 @@ from vip.baseline import fill_differences
 from vip.cli import fail, run_app
 from vip.config import (RunConfig, build_policy, cell_overrides, group_choices, group_members, to_container,
                         validate)
+from vip.policies.inference import REFERENCE
 from vip.registry import parse, resolved_models
 from vip.sensitivity import rule_label
 from vip.sim.engine import CrashGate, simulate_cells
@@ -45,13 +46,28 @@ def semantic_config(c: dict) -> dict:
     the config sections plus, for each section naming a registered model, the version (and the
     twin's network and sampling spread) it resolves to now — re-selected twins or retrained
     assistants change the key, so their cells rerun instead of reusing another model's numbers.
-    Needs the cell's tracking store to be current (`tracking.prepare_store`)."""
+    Needs the cell's tracking store to be current (`tracking.prepare_store`).
+
+    The inference runtime is part of it only when it is not torch (`inference_view`)."""
     s = {k: c[k] for k in ("physics", "trial", *MODEL_ROLES)}
     for role in MODEL_ROLES:
         s[role] = key_view(s[role], role, c.get("profile"))
     for role, version in resolved_models({k: s[k] for k in MODEL_ROLES}).items():
         s[role] = {**s[role], "resolved_model": version}
-    return s
+    view = inference_view(c.get("inference"))
+    return s if view is None else {**s, "inference": view}
+
+
+def inference_view(section: dict | None) -> dict | None:
+    """The `inference` section as the keys read it: None for torch (the reference, and what every
+    cell ran before the runtime could be chosen, so those stores keep their keys), else the runtime
+    (with its table under auto). Another runtime's outputs agree with torch's within 1e-6 per call
+    but not bit for bit, and the dynamics carry such differences on, so its cells are other runs;
+    their solo baselines are their own runtime's (`baseline_key`)."""
+    runtime = (section or {}).get("runtime", REFERENCE)  # a config without the section ran torch
+    if runtime == REFERENCE:
+        return None
+    return {"runtime": runtime, **({"auto": section["auto"]} if runtime == "auto" else {})}
 
 
 def key_view(section: dict, role: str, profile: str | None) -> dict:
@@ -71,14 +87,17 @@ def key_view(section: dict, role: str, profile: str | None) -> dict:
 
 
 def baseline_key(semantic: dict) -> str:
-    """Cells sharing physics, trial parameters and pilot pair trial by trial with one solo baseline."""
-    return tracking.resume_key({k: semantic[k] for k in ("physics", "trial", "pilot")})
+    """Cells sharing physics, trial parameters and pilot (and a runtime other than torch) pair
+    trial by trial with one solo baseline."""
+    return tracking.resume_key({k: semantic[k] for k in ("physics", "trial", "pilot", "inference") if k in semantic})
 
 
 def build_cell(rc: RunConfig):
-    """Instantiate the cell's policies (pilot, assistant or None, crash gate or None)."""
-    pilot = build_policy(rc.pilot, "pilot")
-    return pilot, build_policy(rc.assistant, "assistant"), build_gate(rc)
+    """Instantiate the cell's policies (pilot, assistant or None, crash gate or None), their
+    networks on the cell's inference runtime."""
+    pilot, assistant, gate = build_policy(rc.pilot, "pilot"), build_policy(rc.assistant, "assistant"), build_gate(rc)
+    use_runtime(rc, [pilot, assistant, gate])
+    return pilot, assistant, gate
 
 
 def build_gate(rc: RunConfig):
@@ -106,8 +125,9 @@ def simulate_group(rcs: list[RunConfig]):
     "time_simulate_s"} of the whole call)."""
     first = rcs[0]
     for rc in rcs[1:]:
-        if (rc.physics, rc.trial, rc.crash_predictor) != (first.physics, first.trial, first.crash_predictor):
-            raise ValueError("cells simulated together must share physics, trial and crash_predictor")
+        if (rc.physics, rc.trial, rc.crash_predictor, rc.inference) != (
+                first.physics, first.trial, first.crash_predictor, first.inference):
+            raise ValueError("cells simulated together must share physics, trial, crash_predictor and inference")
     t0 = time.perf_counter()
     built: dict[tuple[str, str], object] = {}
 
@@ -120,12 +140,29 @@ def simulate_group(rcs: list[RunConfig]):
     pilots = [policy(rc.pilot, "pilot") for rc in rcs]
     assistants = [policy(rc.assistant, "assistant") for rc in rcs]
     gate = build_gate(first)
+    use_runtime(first, [*built.values(), gate])
     _single_thread_torch()
     t1 = time.perf_counter()
     stats: dict = {}
     logs = simulate_cells(first.physics, first.trial, pilots, assistants, gate, stats=stats)
     return logs, {"time_build_s": t1 - t0, "time_simulate_s": time.perf_counter() - t1,
                   **{f"time_{k}": v for k, v in stats.items() if k.endswith("_s")}}
+
+
+def use_runtime(rc: RunConfig, policies: list) -> None:
+    """Put each built network policy (and a gate's predictor) on the cell's `inference` runtime,
+    once per object: the policies are built on torch, and exporting for another runtime happens
+    here (cached per model and process, vip.policies.onnx_runtime). Non-network policies have no
+    `use_runtime` and are left as they are."""
+    if rc.inference.runtime == REFERENCE:
+        return
+    seen: set[int] = set()
+    for p in policies:
+        p = p.predictor if isinstance(p, CrashGate) else p
+        hook = getattr(p, "use_runtime", None)
+        if hook is not None and id(p) not in seen:
+            seen.add(id(p))
+            hook(rc.inference)
 
 
 def cell_metrics(log):
@@ -303,6 +340,7 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
         "vip.rule": rule_label(rc.trial.follow, rc.trial.reaction_delay_s, rc.trial.ref_frame_rate_hz,
                                rc.trial.acceptance_prob),
         "vip.profile": str(cell.container.get("profile", "")),
+        "vip.inference_runtime": rc.inference.runtime,
         "vip.git_commit": tracking.git_commit(),
         "vip.sweep_id": os.environ.get(tracking.SWEEP_ENV, ""),
         tracking.OWNER_TAG: tracking.owner(),

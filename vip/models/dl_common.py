@@ -146,7 +146,9 @@ class DeflectionRegressor(nn.Module):
         `vip.select_pilots` picks the spread with the exemplar."""
         logw, mu, log_sigma = self.mixture(x)
         cdf = logw.exp().cumsum(-1)
-        k = torch.searchsorted(cdf, (u * cdf[:, -1]).unsqueeze(-1).to(cdf.dtype)).clamp(max=mu.shape[1] - 1)
+        # the first component whose CDF reaches u: searchsorted's index, counted as the entries below
+        # u (the CDF is non-decreasing) because ONNX has no searchsorted (vip.policies.onnx_runtime)
+        k = (cdf < (u * cdf[:, -1]).unsqueeze(-1).to(cdf.dtype)).sum(-1, keepdim=True).clamp(max=mu.shape[1] - 1)
         m = mu.gather(1, k).squeeze(-1)
         s = log_sigma.gather(1, k).squeeze(-1).exp()
         y = m + float(spread) * s * z if self.head == "mixture" else m
@@ -175,6 +177,21 @@ class DeflectionRegressor(nn.Module):
                 "future_s": self.future_s, "n_steps": self.n_steps, "subset": self.subset,
                 "source": self.source, "residual": self.residual, "head": self.head,
                 "n_components": self.n_components}
+
+
+class MixtureDraw(nn.Module):
+    """`regressor.sample(x, u, z, spread)` as a module's forward(x, u, z), the spread fixed: a
+    sampling twin's whole network as one module, which another runtime can export
+    (vip.policies.onnx_runtime)."""
+
+    def __init__(self, regressor: DeflectionRegressor, spread: float):
+        super().__init__()
+        self.regressor = regressor
+        self.spread = float(spread)
+        self.train(regressor.training)  # a new module trains: take the regressor's mode, not a flip of it
+
+    def forward(self, x: torch.Tensor, u: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        return self.regressor.sample(x, u, z, self.spread)
 
 
 def fc_stack(n_in: int, hidden: list[int], activation: str, dropout: float = 0.0) -> nn.ModuleList:

@@ -8,13 +8,14 @@ the opposite joystick sign; neither can happen when the caller never touches the
 
 The destabilizing flag is recomputed from each row's own (θ, ω, d), the definition the training
 windows use; the engine's DESTAB column refers to the state *before* that deflection's step.
-One forward call per update for the whole batch (or the gated subset), under torch.inference_mode.
+One forward call per update for the whole batch (or the gated subset): torch eager under
+torch.inference_mode, or the runtime `use_runtime` picks (vip.policies.inference).
 """
 from __future__ import annotations
 
 import numpy as np
-import torch
 
+from vip.policies import inference
 from vip.registry import load_torch, parse
 from vip.sim.policy import D, OMEGA, THETA, StatelessPolicy, unique_rows, window_samples
 from vip.sim.physics import is_destabilizing
@@ -33,6 +34,7 @@ class GRUCrashPredictor(StatelessPolicy):
     """Wraps a trained `vip.models.crash_gru.CrashGRU` (window and rate come from the module)."""
 
     future_s = 0.0
+    ARCH = "crash_gru"  # its name in `inference.auto`
 
     def __init__(self, module, name: str = "gru"):
         self.module = module.eval()
@@ -40,6 +42,15 @@ class GRUCrashPredictor(StatelessPolicy):
         self.sample_rate_hz = float(getattr(module, "sample_rate_hz", 50.0))
         self.window_s = float(getattr(module, "window_s", 1.0))
         self.horizon_s = float(getattr(module, "horizon_s", 0.8))
+        self.net = self._net(None)
+
+    def use_runtime(self, settings: inference.Inference) -> None:
+        """Evaluate the network with `settings`' runtime for the crash GRU from now on."""
+        self.net = self._net(settings)
+
+    def _net(self, settings: inference.Inference | None):
+        x = np.zeros((2, self.window_samples, 4), dtype=np.float32)
+        return inference.net(self.module, self.module, (x,), self.ARCH, settings)
 
     @property
     def window_samples(self) -> int:
@@ -50,8 +61,7 @@ class GRUCrashPredictor(StatelessPolicy):
         distinct = unique_rows(x)
         if distinct is not None:
             x = x[distinct[0]]
-        with torch.inference_mode():  # ~15 % cheaper per call than no_grad at these batch sizes
-            p = self.module(torch.from_numpy(x)).numpy().astype(np.float64)
+        p = self.net(x).astype(np.float64)  # torch: under inference_mode, ~15 % cheaper per call than no_grad
         return p if distinct is None else p[distinct[1]]
 
 

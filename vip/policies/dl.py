@@ -7,7 +7,8 @@ training rate, window and horizon (`sample_rate_hz`, `window_s`, `future_s`, rea
 module), so the engine resamples for it (a 50-Hz MARS model acts every 4th 5-ms step and sees
 samples 20 ms apart), and it selects the three columns by name — omega from the OMEGA column,
 never a copy of theta (REF's [theta, theta, d] swap). The whole batch goes through one forward
-call under `torch.inference_mode`. The output is the predicted deflection (the engine clips it).
+call: torch eager under `torch.inference_mode`, or the runtime `use_runtime` picks
+(vip.policies.inference). The output is the predicted deflection (the engine clips it).
 
 `stochastic` (pilot configs: true): a twin whose network has a mixture head (vip.models.dl_common)
 acts with one draw from its predictive distribution per update instead of the mean — people
@@ -31,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from vip.models.zoo import command_for
+from vip.policies import inference
 from vip.sim.policy import D, OMEGA, THETA, unique_rows, window_samples
 
 INPUT_COLUMNS = (THETA, OMEGA, D)  # the order of vip.models.dl_common.FEATURES
@@ -38,11 +40,10 @@ NOISE_BLOCK = 256  # updates of (u, z) drawn at once per trial
 
 
 class DLPolicy:
-    """Stateless batch policy around a DeflectionRegressor (in eval mode)."""
+    """Stateless batch policy around a DeflectionRegressor (in eval mode); `net` evaluates it
+    (its forward, or for a sampling twin its mixture draw) on float32 arrays."""
 
     def __init__(self, module, name: str = "dl", stochastic: bool = False, spread: float = 1.0):
-        import torch
-
         self.module = module.eval()
         self.name = name
         self.sample_rate_hz = float(module.sample_rate_hz)
@@ -52,11 +53,26 @@ class DLPolicy:
         if self.window_samples != int(module.n_steps):
             raise ValueError(f"{name}: module expects {module.n_steps} samples but its window is "
                              f"{self.window_samples} at {self.sample_rate_hz:g} Hz")
-        self._torch = torch
         self.stochastic = bool(stochastic) and getattr(module, "head", "point") == "mixture"
         self.spread = float(spread)
         if not self.spread >= 0:
             raise ValueError(f"{name}: spread={spread!r}: expected a number ≥ 0")
+        self.net = self._net(None)
+
+    def use_runtime(self, settings: inference.Inference) -> None:
+        """Evaluate the network with `settings`' runtime for its architecture from now on."""
+        self.net = self._net(settings)
+
+    def _net(self, settings: inference.Inference | None):
+        x = np.zeros((2, self.window_samples, len(INPUT_COLUMNS)), dtype=np.float32)
+        if not self.stochastic:
+            return inference.net(self.module, self.module, (x,), self.module.arch, settings)
+        # lazy: dl_common imports torch, which this module leaves to whoever loads a network
+        from vip.models.dl_common import MixtureDraw
+
+        uz = np.zeros(2, dtype=np.float32)
+        return inference.net(self.module, MixtureDraw(self.module, self.spread), (x, uz, uz), self.module.arch,
+                             settings, variant=("sample", self.spread))
 
     @property
     def pure(self) -> bool:
@@ -92,14 +108,8 @@ class DLPolicy:
         if distinct is not None:
             x = x[distinct[0]]
             uz = None if uz is None else uz[distinct[0]]
-        xt = self._torch.from_numpy(x)
-        with self._torch.inference_mode():
-            if uz is not None:
-                u = self._torch.from_numpy(uz)
-                y = self.module.sample(xt, u[:, 0], u[:, 1], self.spread)
-            else:
-                y = self.module(xt)
-        y = y.numpy().astype(np.float64)
+        y = self.net(x) if uz is None else self.net(x, np.ascontiguousarray(uz[:, 0]), np.ascontiguousarray(uz[:, 1]))
+        y = y.astype(np.float64)
         return y if distinct is None else y[distinct[1]]
 
 

@@ -4,8 +4,9 @@ Contract (REF's RL models, `vip.envs`): observation [cos θ, sin θ, ω] (rad, r
 the current state, action in [−1, 1] in the VIP sign, at 50 Hz. The assistant acts with the
 model's deterministic action (REF sampled SAC's stochastic policy; vip's choice: deterministic, so a
 cell's numbers depend only on its seeds). The engine calls `act` once per 50-Hz update for the whole batch of trials (1500 times per
-30-s cell), so the SB3 policy network is called directly on the batch under `torch.inference_mode`
-instead of going through `model.predict` (no per-call space checks or numpy round trips).
+30-s cell), so the SB3 policy network is called directly on the batch — torch under
+`torch.inference_mode`, or the runtime `use_runtime` picks (vip.policies.inference) — instead of
+going through `model.predict` (no per-call space checks or numpy round trips).
 
 Builders for `conf/assistant/*.yaml` (`_target_` + the other keys as keyword arguments):
     registered(model="models:/vip-rl-sac@quick", ...)   a model registered by `python -m vip.train`
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from vip.models.store import sb3_class, sb3_policy_from_zip  # noqa: F401  (sb3_class: the trainers' import)
+from vip.policies import inference
 from vip.registry import load, parse
 from vip.sim.policy import OMEGA, THETA, StatelessPolicy
 
@@ -33,35 +35,44 @@ from vip.sim.policy import OMEGA, THETA, StatelessPolicy
 class SB3Actor:
     """Deterministic actions of an SB3 policy for a batch of observations, in one forward call.
 
-    SAC and TD3/DDPG actors are evaluated layer by layer (features → mean → tanh), which is what
-    their `_predict(deterministic=True)` computes, bit for bit, without building a distribution
-    object per call (~0.1 ms instead of ~0.4 ms for a batch of 10); other policies use `_predict`."""
+    SAC and TD3/DDPG actors are evaluated layer by layer (features → mean → tanh,
+    vip.models.sb3_actor), which is what their `_predict(deterministic=True)` computes, bit for
+    bit, without building a distribution object per call (~0.1 ms instead of ~0.4 ms for a batch
+    of 10); other policies use `_predict`, always with torch (they have no exported form here)."""
 
     def __init__(self, policy):
-        import torch
+        # lazy, as SB3 itself: torch loads with the policy, not with this module
         from stable_baselines3.sac.policies import Actor as SACActor
         from stable_baselines3.td3.policies import Actor as TD3Actor
 
-        self._torch = torch
+        from vip.models.sb3_actor import DeterministicActor
+
         self.policy = policy.to("cpu")
         self.policy.set_training_mode(False)
         actor = getattr(policy, "actor", None)
+        self.arch = None  # its name in `inference.auto`; None: no exported form
+        self._owner, self._program = policy, (lambda x: policy._predict(x, deterministic=True))
         if isinstance(actor, SACActor) and not actor.use_sde:
-            self._forward = lambda x: torch.tanh(actor.mu(actor.latent_pi(actor.extract_features(
-                x, actor.features_extractor))))
+            self.arch, self._owner, self._program = "sac_actor", actor, DeterministicActor(actor, "sac")
         elif isinstance(actor, TD3Actor):
-            self._forward = lambda x: actor.mu(actor.extract_features(x, actor.features_extractor))
-        else:
-            self._forward = lambda x: policy._predict(x, deterministic=True)
+            self.arch, self._owner, self._program = "td3_actor", actor, DeterministicActor(actor, "td3")
+        self._obs_size = int(np.prod(policy.observation_space.shape))
+        self.net = self._net(None)
         space = policy.action_space
         self.low = np.asarray(space.low).reshape(-1)
         self.high = np.asarray(space.high).reshape(-1)
 
+    def use_runtime(self, settings: inference.Inference) -> None:
+        """Evaluate the actor with `settings`' runtime for its architecture from now on."""
+        self.net = self._net(settings)
+
+    def _net(self, settings: inference.Inference | None):
+        obs = np.zeros((2, self._obs_size), dtype=np.float32)
+        return inference.net(self._owner, self._program, (obs,), self.arch, settings)
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         """obs (B, 3) float32 → first action component (B,) float64, in the action space's units."""
-        with self._torch.inference_mode():
-            a = self._forward(self._torch.as_tensor(obs, dtype=self._torch.float32))
-        a = a.numpy().reshape(len(obs), -1)
+        a = self.net(np.asarray(obs, dtype=np.float32)).reshape(len(obs), -1)
         if getattr(self.policy, "squash_output", False):  # tanh output in [−1, 1] → action bounds,
             a = self.policy.unscale_action(a)              # in float32 exactly as `predict` does
         return np.clip(a, self.low, self.high)[:, 0].astype(np.float64)
@@ -83,6 +94,9 @@ class RLAssistant(StatelessPolicy):
         self.sample_rate_hz = float(sample_rate_hz)
         self.window_s = 0.0
         self.future_s = 0.0
+
+    def use_runtime(self, settings: inference.Inference) -> None:
+        self.actor.use_runtime(settings)
 
     def act(self, window: np.ndarray, rows: np.ndarray) -> np.ndarray:
         now = window[:, -1, :]

@@ -35,6 +35,7 @@ template: |-
                                            trial.reaction_delay_s, trial.acceptance_prob
     'pilots=[a,b]' 'assistants=[c,d]'      a cell group: every pilot × assistant in one engine call
     profile=quick                          the trained models' alias: models:/<name>@quick | @paper
+    inference.runtime=torch                how the networks run: torch | onnx | auto (conf/config.yaml)
     force=true                             rerun cells already FINISHED with the same config
     hydra.launcher.n_jobs=2                worker processes of a sweep
 
