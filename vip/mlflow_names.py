@@ -18,6 +18,7 @@ class Tag:
     N_TRIALS = "vip.n_trials"
     RULE = "vip.rule"                      # the pilot-response rule's label (vip.sensitivity.rule_label)
     PROFILE = "vip.profile"
+    INFERENCE_RUNTIME = "vip.inference_runtime"  # torch | onnx: how the cell's networks were evaluated
     GIT_COMMIT = "vip.git_commit"
     SWEEP_ID = "vip.sweep_id"
     SWEEP_DIR = "vip.sweep_dir"
