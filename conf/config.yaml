@@ -35,10 +35,10 @@ assistants: null
 # cells' resume and baseline keys (vip.run.semantic_config); torch cells keep the keys they had.
 inference:
   runtime: torch
-  # benchmarks/inference.py (2-core machine under load): ONNX Runtime 1.7–2.3× faster for the LSTM
-  # pilots, slower than eager for the RNN at 30 and 330 rows, no gain for the crash GRU at 330;
-  # the other architectures stay torch until an idle-machine measurement says otherwise
-  auto: {lstm: onnx, rnn: torch, crash_gru: torch}
+  # benchmarks/inference.py, idle 2-core machine, 1 thread: ONNX Runtime is faster than eager for
+  # every architecture at 1, 30 and 330 rows (0.19–0.88 of eager's time) except the plain RNN at
+  # 30 and 330 rows (1.24×, 1.86× eager's), all within 1e-6 of eager
+  auto: {mlp: onnx, rnn: torch, lstm: onnx, gru: onnx, crash_gru: onnx, sac_actor: onnx, td3_actor: onnx}
 
 hydra:
   run:
