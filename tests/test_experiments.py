@@ -72,19 +72,19 @@ def test_every_experiment_is_tagged_for_the_runs_table(store):
 
 
 def test_training_looks_up_its_runs_also_where_a_store_of_before_kept_them(store):
-    from vip import train
+    from vip.training import job
 
     uri, tmp = store
-    legacy = tracking.prepare_store({"uri": uri, "experiment": train.LEGACY_EXPERIMENT})
+    legacy = tracking.prepare_store({"uri": uri, "experiment": job.LEGACY_EXPERIMENT})
     client = MlflowClient()
     run = client.create_run(legacy, tags={"vip.kind": "train", "vip.resume_key": "k1"})
     client.set_terminated(run.info.run_id, "FINISHED")
     exp_id = tracking.prepare_store({"uri": uri, "experiment": "training"})
     assert tracking.finished_run_with_key(exp_id, "k1") is None
-    ids = train.lookup_experiments(exp_id)
+    ids = job.lookup_experiments(exp_id)
     assert ids == [exp_id, legacy]
     assert tracking.finished_run_with_key(ids, "k1").info.run_id == run.info.run_id
-    assert train.lookup_experiments(legacy) == [legacy]
+    assert job.lookup_experiments(legacy) == [legacy]
 
 
 def _register_pd(name: str) -> str:

@@ -217,7 +217,7 @@ def cell_store(tmp_path_factory):
     return root, section
 
 
-def group_cells(cell_store, runtime: str):
+def group_cells(cell_store, runtime: str, *more: str):
     from hydra import compose, initialize_config_dir
 
     from vip.run import CONF_DIR, prepare_cell
@@ -226,7 +226,7 @@ def group_cells(cell_store, runtime: str):
     common = ["pilot=good_mars", "crash_predictor=gru", "crash_predictor.evaluate=always",
               "trial.assistant_evaluate=always", "trial.n_trials=3",
               "trial.duration_s=8", f"tracking.uri={section['uri']}", f"tracking.artifact_root={section['artifact_root']}",
-              f"inference.runtime={runtime}"]
+              f"inference.runtime={runtime}", *more]
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         return [prepare_cell(compose(config_name="config", overrides=[*common, *extra])) for extra in (
             ["assistant=gru_g_0.2"], ["assistant=external", f"assistant.path={root}/sac.zip"], ["assistant=none"])]
@@ -277,9 +277,10 @@ def test_a_cell_group_on_onnx_gives_the_torch_trials_within_float32_noise(cell_s
 def test_build_cell_puts_the_networks_on_the_configured_runtime(cell_store):
     from vip.run import build_cell
 
+    table = "inference.auto={lstm: onnx, gru: torch, sac_actor: torch, crash_gru: torch}"  # the LSTM pilot only
     for runtime, expected in (("torch", ["torch"] * 4), ("onnx", ["onnx"] * 4),
-                              ("auto", ["onnx", "torch", "torch", "torch"])):  # conf/config.yaml's table: lstm → onnx
-        gru_cell, sac_cell, _ = group_cells(cell_store, runtime)
+                              ("auto", ["onnx", "torch", "torch", "torch"])):
+        gru_cell, sac_cell, _ = group_cells(cell_store, runtime, table)
         pilot, assistant, gate = build_cell(gru_cell.rc)
         sac = build_cell(sac_cell.rc)[1]
         assert [pilot.net.runtime, assistant.net.runtime, sac.actor.net.runtime, gate.predictor.net.runtime] == expected
