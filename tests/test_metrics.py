@@ -383,3 +383,28 @@ def test_per_trial_on_a_30_by_6000_cell_equals_each_trial_alone():
     assert list(together.index) == list(range(B))
     pd.testing.assert_frame_equal(together, alone, check_exact=False, rtol=1e-12, atol=1e-9)
     assert together["crashes"].sum() == frame["crash"].sum()
+
+
+def test_a_remembered_wilcoxon_p_is_scipys_for_every_vector_of_its_rank_pattern():
+    """The report asks scipy once per pattern of signed ranks (and zeros); every other difference
+    vector of the pattern — other values, other order — must get scipy's own p."""
+    from vip.metrics import _WILCOXON_P, _wilcoxon_p
+
+    rng = np.random.default_rng(3)
+    first = np.array([2.0, -1.0, 0.0, 2.0, 5.0, -3.0, 1.0, 0.0, 2.0, -1.0])  # ties and zeros: scipy's permutation branch
+    _wilcoxon_p(first)
+    for _ in range(20):
+        # the same signed ranks from other values: a monotone map of |d| keeps ties and order
+        d = rng.permutation(np.sign(first) * (np.abs(first) * rng.uniform(1.5, 3.0) + rng.uniform(0, 1)) * (first != 0))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            want = float(stats.wilcoxon(d).pvalue)
+        size = len(_WILCOXON_P)
+        assert _wilcoxon_p(d) == (want, "")
+        assert len(_WILCOXON_P) == size  # answered from the remembered pattern
+    for n in (5, 13, 14, 30):  # every branch: permutation (≤ 13 with ties), normal (> 13 with ties), exact (no ties)
+        for d in (rng.integers(-3, 4, size=n).astype(float), rng.normal(size=n)):
+            if np.any(d != 0):
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    assert _wilcoxon_p(d)[0] == float(stats.wilcoxon(d).pvalue)

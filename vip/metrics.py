@@ -284,9 +284,27 @@ def _wilcoxon_p(diff: np.ndarray) -> tuple[float, str]:
         return float("nan"), "wilcoxon: n < 2"
     if np.all(diff == 0):
         return float("nan"), "wilcoxon: all differences zero"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return float(stats.wilcoxon(diff).pvalue), ""
+    key = _signed_ranks(diff)
+    if key not in _WILCOXON_P:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            _WILCOXON_P[key] = float(stats.wilcoxon(diff).pvalue)
+    return _WILCOXON_P[key], ""
+
+
+# scipy.stats.wilcoxon's p (zero differences dropped) is a function of the signed midranks of the
+# nonzero differences and the number of zeros alone: its exact, permutation and normal branches
+# all read the ranks, never the values, and their sums of half-integer ranks are exact in floating
+# point. With ties and at most 13 pairs scipy enumerates all 2^n sign flips (~0.2 s a call), and a
+# report asks ~9000 times, mostly about count metrics with repeating rank patterns: one scipy call
+# per pattern gives the same p for every other difference vector of that pattern.
+_WILCOXON_P: dict[tuple, float] = {}
+
+
+def _signed_ranks(diff: np.ndarray) -> tuple:
+    nonzero = diff[diff != 0]
+    ranks = stats.rankdata(np.abs(nonzero))
+    return len(diff) - len(nonzero), tuple(sorted(zip(np.sign(nonzero).tolist(), ranks.tolist())))
 
 
 def paired_differences(assisted: pd.DataFrame, solo: pd.DataFrame, seed: int = 0,
