@@ -158,7 +158,7 @@ class SessionRunner:
         self.out_dir = Path(self.study.get("out_dir") or cfg["out_dir"])
         self.tasks = tasks_of(self.study, self.session)
         self.physics = physics_params(cfg["physics"])
-        self.time_scale = check_time_scale(cfg["time_scale"])
+        check_time_scale(cfg["time_scale"])  # a bad pace is one line before the first trial
         self.sdir = store.session_dir(self.out_dir, participant, self.session)
 
     def _assistants(self) -> dict[str, tuple[str, str | None, object]]:

@@ -77,8 +77,8 @@ def train(cfg: DictConfig) -> dict:
                                "data_files": data_fingerprint(c.get("data") or {}), "model_format": store.FORMAT})
     name = c["model"]["name"]
     registered = registered_name(c, trainer)
-    seed = int(c.get("seed", 0))
-    if not c.get("force", False):
+    seed = int(c["seed"])
+    if not c["force"]:
         done = tracking.finished_run_with_key(lookup_experiments(exp_id), key)
         if done is not None:
             # a version registered before the DL trainer set the profile's alias gets it now
