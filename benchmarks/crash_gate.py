@@ -35,7 +35,7 @@ def build(overrides: list[str], untrained: bool):
 
     from vip import tracking
     from vip.config import validate
-    from vip.run import build_cell
+    from vip.cells import build_cell
     from vip.sim.engine import CrashGate
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):

@@ -16,7 +16,8 @@ import time
 
 from hydra import compose, initialize_config_dir
 
-from vip.train import CONF_DIR, train
+from vip.config import CONF_DIR
+from vip.training.job import train
 
 KINDS = ("sac", "ddpg", "sac_bc", "ddpg_bc", "sac_airl")
 

@@ -21,18 +21,20 @@ force: false
 # Whose trained models the cells use: every trained model is named `models:/<name>@${profile}`, the
 # version `python -m vip.train ... profile=<profile>` registered last (quick | paper).
 profile: quick
-# Cell groups. null, null: the job is one cell. Lists of options (assistants=[none,pd,sac],
-# pilots=[pd,human_good]): the job is every listed pilot (or `pilot`) × every listed assistant
-# (or `assistant`), simulated together — each pilot and assistant network evaluated once per
-# update for all the cells it is in, the crash predictor once for all — and logged as one run
-# per cell, the same run (config, resume key) the cell gets as a job of its own.
+# Cell groups. null, null, null: the job is one cell. Lists of options (assistants=[none,pd,sac],
+# pilots=[pd,human_good], responses=[lagged_0.4,ref_60]): the job is every listed pilot (or
+# `pilot`) × every listed assistant (or `assistant`) × every listed pilot-response rule (or
+# `response`), simulated together — each pilot and assistant network evaluated once per update
+# for all the cells it is in, whatever their rule, the crash predictor once for all — and logged
+# as one run per cell, the same run (config, resume key) the cell gets as a job of its own.
 pilots: null
 assistants: null
+responses: null
 # How the cells' networks (DL pilots and assistants, SB3 actors, the crash GRU) are evaluated:
 # torch (eager fp32, the reference), onnx (ONNX Runtime, fp32, CPU, one thread; each network
 # exported in memory when its cell group is built) or auto (per architecture, the runtime `auto`
 # names; an architecture it does not list: torch). A runtime other than torch is part of the
-# cells' resume and baseline keys (vip.run.semantic_config); torch cells keep the keys they had.
+# cells' resume and baseline keys (vip.cells.semantic_config); torch cells keep the keys they had.
 inference:
   runtime: torch
   # benchmarks/inference.py, idle 2-core machine, 1 thread: ONNX Runtime is faster than eager for

@@ -22,10 +22,16 @@ tracking:
   experiment: digital_twins_sensitivity
   log_plots: false
   log_trials: false            # the sensitivity report needs per-trial metrics only
-pilots: [good_vip, med_vip, bad_vip, good_mars, med_mars, bad_mars]
 assistants: [none, sac, ddpg, sac_bc, ddpg_bc, sac_airl, mlp_gmb_0, lstm_g_0.2, gru_g_0.2]
+responses: [immediate, lagged_0.1, lagged_0.2, lagged_0.4, onset_0.1, onset_0.2, onset_0.4, ref_60, ref_20,
+            accept_0.5, accept_1.0]
 
+# Two cell groups (one job per worker), each 3 twins × 9 assistants × 11 rules = 297 cells: every
+# network is evaluated once per update for the rows of all the rules it flies under, and rows
+# whose windows are still identical across rules (trials of a pilot before a suggestion is
+# executed; solo trials throughout) are evaluated once. To run some rules only:
+#   python -m vip.run -m experiment=digital_twins_sensitivity 'responses=[lagged_0.4,ref_20]'
 hydra:
   sweeper:
     params:
-      response: immediate,lagged_0.1,lagged_0.2,lagged_0.4,onset_0.1,onset_0.2,onset_0.4,ref_60,ref_20,accept_0.5,accept_1.0
+      pilots: '[good_vip,med_vip,bad_vip],[good_mars,med_mars,bad_mars]'

@@ -145,7 +145,9 @@ def test_tiny_training_run_through_vip_train(store, tmp_path, monkeypatch):
 
     from hydra import compose, initialize_config_dir
 
-    from vip import registry, train
+    from vip import registry
+    from vip.config import CONF_DIR
+    from vip.training import job as train
     from vip.data import loaders
 
     sys.path.insert(0, str(__import__("pathlib").Path(__file__).parent))
@@ -310,7 +312,7 @@ def test_a_moved_twin_alias_or_a_new_spread_changes_the_cells_resume_key(store):
     import mlflow
 
     from vip import registry, tracking
-    from vip.run import semantic_config
+    from vip.cells import semantic_config
     from vip.twins.fit import point_role
 
     with mlflow.start_run(experiment_id=store):

@@ -204,6 +204,38 @@ def test_shared_policy_objects_serve_all_their_cells_in_one_call_per_update():
     assert (logs[1].actor == 3).any() and (logs[5].actor == 3).any()
 
 
+RULES = [dict(follow="ref"), dict(follow="lagged", reaction_delay_s=0.1), dict(follow="onset", acceptance_prob=1.0),
+         dict(follow="ref", ref_frame_rate_hz=20.0),
+         dict(follow="lagged", reaction_delay_s=0.0, reaction_delay_jitter_s=0.0, pilot_noise=True)]
+
+
+@pytest.mark.parametrize("pilot", sorted(PILOTS))
+def test_cells_of_several_rules_in_one_call_equal_each_rule_alone(pilot):
+    """Solo and assisted cells under five pilot-response rules, interleaved in one call (so no
+    rule's rows are contiguous): every cell's log is the one its rule gives in a call of its own."""
+    base = dict(n_trials=3, duration_s=8, seed=5, first_trial=1)
+    makers = ASSISTANTS[:3]  # solo and two PD assistants, each one object serving every rule's cell
+    shared = [make() for make in makers]
+    cells = [(rule, k) for k in range(len(makers)) for rule in RULES]
+    logs = simulate_cells(P, [TrialParams(**base, **rule) for rule, _ in cells], PILOTS[pilot](),
+                          [shared[k] for _, k in cells], CrashGate(AnglePredictor()))
+    for c, (rule, k) in enumerate(cells):
+        alone = simulate(P, TrialParams(**base, **rule), PILOTS[pilot](), makers[k](), CrashGate(AnglePredictor()))
+        assert_logs_equal(logs[c], alone)
+    # the comparison can fail: the rules really differ, and assistance happened under each
+    assisted = logs[len(RULES):2 * len(RULES)]
+    assert len({log.d.tobytes() for log in assisted}) == len(RULES)
+    assert all((log.actor == 3).any() for log in assisted)
+
+
+def test_cells_simulated_together_share_trials_seed_and_duration():
+    with pytest.raises(ValueError, match="must share n_trials"):
+        simulate_cells(P, [TrialParams(n_trials=1, duration_s=0.1), TrialParams(n_trials=2, duration_s=0.1)],
+                       PDPilot(), [None, None])
+    with pytest.raises(ValueError, match="2 trial parameter sets for 3 cells"):
+        simulate_cells(P, [TrialParams(n_trials=1, duration_s=0.1)] * 2, PDPilot(), [None, None, None])
+
+
 def test_a_pilot_object_cannot_also_be_an_assistant():
     q = PDPilot()
     with pytest.raises(ValueError, match="both a pilot and an assistant"):

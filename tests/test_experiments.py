@@ -107,7 +107,7 @@ def test_an_alias_moves_only_forward_when_a_skipped_run_gives_it(store):
 def test_naming_the_profiles_alias_keeps_the_cells_resume_keys(store):
     """Configs said `models:/<name>` (and `vip-crash-gru`) before they said `@<profile>`: the keys of
     cells a store holds stay what they were, so a rerun skips them."""
-    from vip.run import key_view, semantic_config
+    from vip.cells import key_view, semantic_config
 
     uri, _ = store
     tracking.prepare_store({"uri": uri, "experiment": "digital_twins"})

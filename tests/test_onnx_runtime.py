@@ -220,7 +220,7 @@ def cell_store(tmp_path_factory):
 def group_cells(cell_store, runtime: str, *more: str):
     from hydra import compose, initialize_config_dir
 
-    from vip.run import CONF_DIR, prepare_cell
+    from vip.cells import CONF_DIR, prepare_cell
 
     root, section = cell_store
     common = ["pilot=good_mars", "crash_predictor=gru", "crash_predictor.evaluate=always",
@@ -233,7 +233,7 @@ def group_cells(cell_store, runtime: str, *more: str):
 
 
 def test_a_cell_group_on_onnx_gives_the_torch_trials_within_float32_noise(cell_store):
-    from vip.run import simulate_group
+    from vip.cells import simulate_group
 
     cells = {rt: group_cells(cell_store, rt) for rt in ("torch", "onnx")}
     logs = {rt: simulate_group([c.rc for c in cs])[0] for rt, cs in cells.items()}
@@ -265,7 +265,7 @@ def test_a_cell_group_on_onnx_gives_the_torch_trials_within_float32_noise(cell_s
 
     # keys: torch cells keep the keys of a config without the section; onnx cells are other runs
     from vip import tracking
-    from vip.run import semantic_config
+    from vip.cells import semantic_config
 
     for t, o in zip(cells["torch"], cells["onnx"]):
         before = {k: v for k, v in t.container.items() if k != "inference"}
@@ -275,7 +275,7 @@ def test_a_cell_group_on_onnx_gives_the_torch_trials_within_float32_noise(cell_s
 
 
 def test_build_cell_puts_the_networks_on_the_configured_runtime(cell_store):
-    from vip.run import build_cell
+    from vip.cells import build_cell
 
     table = "inference.auto={lstm: onnx, gru: torch, sac_actor: torch, crash_gru: torch}"  # the LSTM pilot only
     for runtime, expected in (("torch", ["torch"] * 4), ("onnx", ["onnx"] * 4),

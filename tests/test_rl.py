@@ -16,7 +16,8 @@ from vip.models import store as model_store
 from vip.sim.policy import StatelessPolicy
 from vip.policies.rl import observation
 from vip.registry import ModelNotRegistered
-from vip.train import CONF_DIR, validate_train
+from vip.config import CONF_DIR
+from vip.training.job import validate_train
 
 KINDS = ("sac", "ddpg", "sac_bc", "ddpg_bc", "sac_airl")
 TINY = {  # budgets of a few hundred env steps / one short epoch, and a 2 × 1-s solo flight
@@ -107,7 +108,7 @@ def test_train_register_load_identical_actions(store, kind):
 
 def test_train_entry_point_end_to_end(store):
     """`vip.train.train` (what `python -m vip.train model=rl/ddpg` runs) opens the run and registers."""
-    from vip.train import train
+    from vip.training.job import train
 
     result = train(train_cfg(store, "ddpg", "seed=1"))
     assert set(result) >= {"timesteps", "solo_crashes", "solo_mean_abs_theta_deg", "registered_version"}
@@ -166,7 +167,7 @@ def test_rl_zoo_experiment_sweeps_the_five(store):
 def test_solo_check_tags_the_run_and_the_registered_version(store, capsys, verdict, thresholds):
     """The thresholds decide; training finishes either way and says which in log, run and version."""
     from vip import registry
-    from vip.train import train
+    from vip.training.job import train
 
     result = train(train_cfg(store, "ddpg", "force=true", *thresholds))
     assert result["solo_check_pass"] == (1.0 if verdict == "pass" else 0.0)

@@ -111,7 +111,7 @@ def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skip
     # resume key and numbers (exact: analytic and synthetic-human policies)
     from hydra import compose, initialize_config_dir
     from vip import tracking
-    from vip.run import CONF_DIR, prepare_cell, simulate_cell
+    from vip.cells import CONF_DIR, prepare_cell, simulate_cell
 
     client = mlflow.MlflowClient()
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
@@ -127,6 +127,41 @@ def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skip
             pd.testing.assert_frame_equal(pd.read_csv(path, index_col="trial"), per_trial, check_dtype=False)
 
 
+def test_a_group_of_several_rules_logs_each_cell_as_its_rule_alone(tmp_path):
+    """`responses=[...]`: the cells of three pilot-response rules in one engine call, each logged
+    with its own rule's config, resume key, solo baseline and numbers (exact: analytic policies)."""
+    rules = ["lagged_0.4", "onset_0.1", "ref_20"]
+    tiny = ["pilot=human_good", "trial.duration_s=3", "trial.n_trials=2"]
+    r = vip_run(tmp_path, *tiny, "assistants=[none,pd]", f"responses=[{','.join(rules)}]")
+    assert r.returncode == 0, r.stderr[-2000:]
+    _, cells = cell_runs(tmp_path)
+    assert len(cells) == 6 and set(cells["status"]) == {"FINISHED"}
+    assert cells["tags.vip.cell_group"].nunique() == 1 and cells["tags.vip.rule"].nunique() == 3
+    assisted = cells[cells["tags.vip.assistant"] == "pd"]
+    solo = cells[cells["tags.vip.assistant"] == "none"].set_index("tags.vip.baseline_key")["run_id"]
+    assert (assisted["tags.vip.diffs_solo_run"].to_numpy() == solo[assisted["tags.vip.baseline_key"]].to_numpy()).all()
+
+    from hydra import compose, initialize_config_dir
+    from vip.cells import CONF_DIR, prepare_cell, simulate_cell
+
+    client = mlflow.MlflowClient()
+    per_rule = {}
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        for rule in rules:
+            for assistant in ("none", "pd"):
+                cell = prepare_cell(compose(config_name="config", overrides=[
+                    *tiny, f"assistant={assistant}", f"response={rule}"]))
+                row = cells[cells["tags.vip.resume_key"] == cell.key]
+                assert len(row) == 1 and row["tags.vip.baseline_key"].item() == cell.baseline
+                _, _, per_trial, _, _ = simulate_cell(cell.rc)
+                path = client.download_artifacts(row["run_id"].item(), "per_trial_metrics.csv",
+                                                 str(tmp_path / rule / assistant))
+                pd.testing.assert_frame_equal(pd.read_csv(path, index_col="trial"), per_trial, check_dtype=False)
+                per_rule[rule, assistant] = per_trial
+    # the comparison can fail: the rules give the assisted cells different numbers
+    assert not per_rule["lagged_0.4", "pd"].equals(per_rule["ref_20", "pd"])
+
+
 @pytest.mark.parametrize("arg, expected", [
     ("assistants=[none,nonexistent]", "assistants entry 'nonexistent': Could not find 'assistant/nonexistent'"),
     ("assistants=[pd,none,pd]", "assistants=['pd', 'none', 'pd'] is invalid: expected distinct options (pd listed twice)"),
@@ -134,6 +169,7 @@ def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skip
     ("assistants=pd", "assistants='pd' is invalid: expected null or a non-empty list"),
     ("pilots=[pd,nobody] assistants=[none]",
      "pilots entry 'nobody', assistants entry 'none': Could not find 'pilot/nobody'"),
+    ("responses=[ref_60,late]", "responses entry 'late': Could not find 'response/late'"),
 ])
 def test_bad_group_entry_gives_one_line_and_no_run(tmp_path, arg, expected):
     r = vip_run(tmp_path, "-m", "pilot=pd", *arg.split())
@@ -145,7 +181,7 @@ def test_bad_group_entry_gives_one_line_and_no_run(tmp_path, arg, expected):
 
 def test_a_cell_that_fails_while_logging_is_failed_and_the_group_goes_on(tmp_path, monkeypatch):
     from hydra import compose, initialize_config_dir
-    import vip.run as run
+    import vip.cells as run
 
     monkeypatch.delenv("VIP_PARENT_RUN_ID", raising=False)
     real = run._log_cell

@@ -240,7 +240,9 @@ def check_builder(section: Mapping, role: str) -> None:
             raise _role_error(role, e) from None
 
 
-GROUP_KEYS = {"pilot": "pilots", "assistant": "assistants"}  # config group → the key listing its options
+# config group → the key listing its options (a cell group's cells: their product, in this order)
+GROUP_KEYS = {"pilot": "pilots", "assistant": "assistants", "response": "responses"}
+EXAMPLES = {"pilot": "pd,human_good", "assistant": "none,pd", "response": "lagged_0.4,ref_60"}
 
 
 def _option_list(cfg: DictConfig | Mapping, key: str, group: str) -> list[str] | None:
@@ -249,9 +251,8 @@ def _option_list(cfg: DictConfig | Mapping, key: str, group: str) -> list[str] |
         return None
     if OmegaConf.is_config(value):
         value = OmegaConf.to_container(value, resolve=True)
-    example = "none,pd" if group == "assistant" else "pd,human_good"
     _check(isinstance(value, (list, tuple)) and len(value) > 0, key, value,
-           f"null or a non-empty list of {group} options, e.g. {key}=[{example}]")
+           f"null or a non-empty list of {group} options, e.g. {key}=[{EXAMPLES[group]}]")
     for v in value:
         _check(isinstance(v, str) and v.strip() != "", key, value, f"a list of {group} option names")
     dup = sorted({v for v in value if value.count(v) > 1})
@@ -260,13 +261,14 @@ def _option_list(cfg: DictConfig | Mapping, key: str, group: str) -> list[str] |
 
 
 def group_members(cfg: DictConfig | Mapping) -> dict[str, list[str]] | None:
-    """The options a cell-group job lists, {"pilot": [...], "assistant": [...]} (only the groups
-    whose list is set), or None when the job is one cell.
+    """The options a cell-group job lists, {"pilot": [...], "assistant": [...], "response": [...]}
+    (only the groups whose list is set), or None when the job is one cell.
 
-    `pilots` / `assistants` must each be null or a non-empty list of distinct option names of
-    the `pilot` / `assistant` group (whether each option exists is checked when its cell is
-    composed). The group's cells are every listed pilot (or the job's pilot) × every listed
-    assistant (or the job's assistant)."""
+    `pilots` / `assistants` / `responses` must each be null or a non-empty list of distinct option
+    names of the `pilot` / `assistant` / `response` group (whether each option exists is checked
+    when its cell is composed). The group's cells are every listed pilot (or the job's pilot) ×
+    every listed assistant (or the job's assistant) × every listed pilot-response rule (or the
+    job's `response`)."""
     members = {g: names for g, key in GROUP_KEYS.items() if (names := _option_list(cfg, key, g)) is not None}
     return members or None
 

@@ -1,5 +1,5 @@
-"""The names this project writes into MLflow, stated once: run tags, a cell's artifacts, and the
-filter clause that finds runs by a tag. Every writer and reader of a tag uses these, so a renamed tag cannot leave a
+"""The names this project writes into MLflow, stated once: run tags, a cell's artifacts, the
+registered models' name families, and the filter clause that finds runs by a tag. Every writer and reader of a tag uses these, so a renamed tag cannot leave a
 reader behind (the report, the resume check and the UI link all search by tag)."""
 from __future__ import annotations
 
@@ -44,6 +44,27 @@ class Artifact:
     PER_TRIAL = "per_trial_metrics.csv"   # one row per trial: the metrics of vip.metrics.per_trial
     TRIAL_LOG = "trials.parquet"          # the per-step trial log (tracking.log_trials)
     PHASE_PLOT = "phase_plot.png"         # θ–ω of the first trial (tracking.log_plots)
+
+
+class Model:
+    """Registered model names by family (`models:/<name>@<alias>` in configs). The configs name the
+    models a cell uses (conf/pilot, conf/assistant, conf/model/*/registered_name); these are the
+    prefixes code builds or recognises names by."""
+
+    DL = "vip-dl-"      # zoo networks: vip-dl-<arch>-<subset>-w<window>[f<future>]-<source> (vip.models.zoo)
+    RL = "vip-rl-"      # RL and imitation assistants: vip-rl-<kind>, trained by model=rl/<kind>
+    PD = "vip-pd-"      # a study's PD assistant with its gains in the version's tags (vip.finetuning)
+    TWIN = "vip-twin-"  # twin roles: vip-twin-<group>-<source>, alias <group>_<source> (vip.select_pilots)
+
+    @staticmethod
+    def twin(group: str, source: str) -> str:
+        """The role model of a twin group, `vip-twin-good-mars`."""
+        return f"{Model.TWIN}{group}-{source}"
+
+    @staticmethod
+    def twin_uri(group: str, source: str) -> str:
+        """The role's current version, `models:/vip-twin-good-mars@good_mars`."""
+        return f"models:/{Model.twin(group, source)}@{group}_{source}"
 
 
 def where(tag: str, value: str) -> str:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Mapping
 
 from vip.config import ConfigError
+from vip.mlflow_names import Model
 
 ALIAS = "hitl"  # the fine-tuned version's alias
 ORIGINAL_ALIAS = "original"  # the version fine-tuning started from
@@ -22,7 +23,7 @@ def registered_name(entry: Mapping) -> str:
 
         return parse(str(pol["model"]))[0]
     if entry.get("kind") == "pd":
-        return "vip-pd-" + str(entry.get("label", pol.get("name", "pd"))).lower().replace(" ", "-")
+        return Model.PD + str(entry.get("label", pol.get("name", "pd"))).lower().replace(" ", "-")
     raise ConfigError(f"study assistant {entry.get('label')!r} has no registered model: set registered_name")
 
 

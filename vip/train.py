@@ -14,16 +14,23 @@ from omegaconf import DictConfig
 
 from vip.cli import run_app
 from vip.config import CONF_DIR
-from vip.training.job import train, validate_train
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")
 def _hydra_main(cfg: DictConfig):
+    from vip.training.job import train  # lazy (start-up time): `--help` loads neither mlflow nor torch
+
     return train(cfg)
 
 
+def _validate(cfg):
+    from vip.training.job import validate_train  # lazy (start-up time), as in _hydra_main
+
+    return validate_train(cfg)
+
+
 def main(argv: list[str] | None = None) -> None:
-    run_app("vip.train", CONF_DIR, "train", _hydra_main, validate_train, argv)
+    run_app("vip.train", CONF_DIR, "train", _hydra_main, _validate, argv)
 
 
 if __name__ == "__main__":

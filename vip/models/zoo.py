@@ -1,6 +1,8 @@
 """Names of the DL zoo's models and the commands that train them (shared by policies and training)."""
 from __future__ import annotations
 
+from vip.mlflow_names import Model
+
 ARCHS = ("mlp", "rnn", "lstm", "gru")
 SOURCES = ("mars", "vip")
 
@@ -15,7 +17,7 @@ def registered_name(arch: str, subset: str, window_s: float, future_s: float = 0
                     variant: str = "") -> str:
     """The registry name of a zoo model: `vip-dl-<arch>-<subset>-w<window>[f<future>]-<source>[-<variant>]`."""
     w = f"w{fmt_seconds(window_s)}" + (f"f{fmt_seconds(future_s)}" if future_s > 0 else "")
-    name = f"vip-dl-{arch}-{subset}-{w}-{source}"
+    name = f"{Model.DL}{arch}-{subset}-{w}-{source}"
     return f"{name}-{variant}" if variant else name
 
 
@@ -23,7 +25,7 @@ def parse_registered_name(name: str) -> dict | None:
     """Inverse of `registered_name` (None if the name is not a zoo name)."""
     import re
 
-    m = re.fullmatch(r"vip-dl-(mlp|rnn|lstm|gru)-([a-z_]+)-w([0-9.]+)(?:f([0-9.]+))?-(mars|vip)(?:-([A-Za-z0-9_]+))?",
+    m = re.fullmatch(re.escape(Model.DL) + r"(mlp|rnn|lstm|gru)-([a-z_]+)-w([0-9.]+)(?:f([0-9.]+))?-(mars|vip)(?:-([A-Za-z0-9_]+))?",
                      name)
     if not m:
         return None

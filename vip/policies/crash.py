@@ -71,7 +71,7 @@ def train_command(uri_or_name: str) -> str:
     return f"{TRAIN_COMMAND} profile={alias}" if alias in ("quick", "paper") else TRAIN_COMMAND
 
 
-def gru_crash_predictor(model: str = "vip-crash-gru", name: str = "gru") -> GRUCrashPredictor:
+def gru_crash_predictor(model: str, name: str = "gru") -> GRUCrashPredictor:
     """Config target: load the registered model (`models:/name@alias`, `models:/name/3` or a name).
 
     A missing model raises vip.registry.ModelNotRegistered with the command that trains it."""

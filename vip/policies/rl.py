@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from vip.models.store import sb3_class, sb3_policy_from_zip  # noqa: F401  (sb3_class: the trainers' import)
+from vip.mlflow_names import Model
 from vip.policies import inference
 from vip.registry import load, parse
 from vip.sim.policy import OMEGA, THETA, StatelessPolicy
@@ -105,7 +106,7 @@ class RLAssistant(StatelessPolicy):
 
 def train_command(registered_name: str) -> str:
     """`vip-rl-sac_bc` → `python -m vip.train model=rl/sac_bc`."""
-    kind = registered_name[len("vip-rl-"):] if registered_name.startswith("vip-rl-") else registered_name
+    kind = registered_name.removeprefix(Model.RL)
     return f"python -m vip.train model=rl/{kind}"
 
 

@@ -13,7 +13,8 @@ Per 5-ms step n, in this order:
    (`vip.sim.trigger.triggered`);
 2. `follow`: the executed deflection d and its actor by the follow rule (`trial.follow`) on the
    pilot's action and the assistant's suggestions, clipped to [−1, 1]; a row without an assistant
-   executes the pilot's own action;
+   executes the pilot's own action; cells of several rules in one call: each `Rule`'s rows by
+   their own rule, with their own engine draws;
 3. `advance`: the destabilizing flag, `TrialLog.record`, `physics.step`, the new state and d
    appended to the history; on a crash: `log.crash`, the trial's next reset angle from its pool,
    the history's reach refilled with the reset state (d = 0, so no window sees the crash), the
@@ -105,6 +106,22 @@ def engine_draws(p: physics.PhysicsParams, trial: TrialParams, engines: Sequence
     return theta0, reset_pool, accept_u, noise, tau
 
 
+SHARED_TRIAL_FIELDS = ("n_trials", "duration_s", "seed", "first_trial", "assistant_evaluate")  # one per call
+
+
+class Rule:
+    """The rows of one pilot-response rule in a call (cells may differ in acceptance, delay, noise
+    and `follow`, never in the fields of SHARED_TRIAL_FIELDS) and the follower that serves them."""
+
+    def __init__(self, trial: TrialParams, rows: np.ndarray, n_rows: int, dt_s: float, n_steps: int):
+        self.trial, self.rows = trial, rows
+        alone = rows.size == n_rows  # the common case: one rule for the whole call
+        contiguous = rows.size and rows[-1] - rows[0] + 1 == rows.size
+        self.sel = slice(int(rows[0]), int(rows[-1]) + 1) if contiguous else rows
+        self.follower = make_follower(trial.follow, rows.size, trial.acceptance_prob, dt_s, n_steps,
+                                      trial.ref_frame_rate_hz, trial.pilot_noise, None if alone else rows)
+
+
 class Schedule:
     """When a policy updates (every `every` steps) and which history rows make its window."""
 
@@ -154,23 +171,42 @@ class Served:
 
 class CoPerformance:
     """C cells × B = `trial.n_trials` rows, cell-major: cell c owns rows c·B … c·B+B−1, and row
-    c·B+i is trial `first_trial`+i with its own generators (`trial_generators`).
+    c·B+i is trial `first_trial`+i with its own generators (`trial_generators`). `trial`: one
+    TrialParams, or one per cell (cells that differ in the pilot-response rule: `Rule`).
 
     `pilots[c]`, `assistants[c]`: cell c's policies (an assistant None: a solo cell; a pilot None:
     the caller sets `pilot_out`). Each distinct object is reset once with the generators of all
     rows and called once per update for the rows of its cells (by global index). `reach`: history
     rows that a reader outside the kernel cuts windows from (`window`)."""
 
-    def __init__(self, p: physics.PhysicsParams, trial: TrialParams, pilots: Sequence[Policy | None],
-                 assistants: Sequence[Policy | None], crash_gate: CrashGate | None = None, reach: int = 1):
-        C, B = len(assistants), trial.n_trials
+    def __init__(self, p: physics.PhysicsParams, trial: TrialParams | Sequence[TrialParams],
+                 pilots: Sequence[Policy | None], assistants: Sequence[Policy | None],
+                 crash_gate: CrashGate | None = None, reach: int = 1):
+        C = len(assistants)
+        trials = [trial] * C if isinstance(trial, TrialParams) else list(trial)
+        if len(trials) != C:
+            raise ValueError(f"{len(trials)} trial parameter sets for {C} cells: give one, or one per cell")
+        trial = trials[0]
+        shared = {f: getattr(trial, f) for f in SHARED_TRIAL_FIELDS}
+        if any({f: getattr(t, f) for f in SHARED_TRIAL_FIELDS} != shared for t in trials):
+            raise ValueError(f"cells simulated together must share {', '.join(SHARED_TRIAL_FIELDS)}; "
+                             "only the pilot-response rule may differ")
+        B = trial.n_trials
         R = C * B
         N = int(round(trial.duration_s / p.dt_s))
         self.p, self.trial, self.n_rows, self.n_steps = p, trial, R, N
         self.all_rows = np.arange(R)
         self.gens = [trial_generators(trial.seed, trial.first_trial + r % B) for r in range(R)]
-        theta0, self.reset_pool, self.accept_u, self.noise, self.tau = engine_draws(
-            p, trial, [g["engine"] for g in self.gens], N)
+        by_rule: dict[TrialParams, list[int]] = {}
+        for c, t in enumerate(trials):
+            by_rule.setdefault(t, []).append(c)
+        self.rules = [Rule(t, (np.asarray(cs)[:, None] * B + np.arange(B)).ravel(), R, p.dt_s, N)
+                      for t, cs in by_rule.items()]
+        theta0, self.reset_pool, self.accept_u, self.noise, self.tau = self._engine_draws()
+        self.local = np.empty(R, dtype=np.int64)  # a row's index among its rule's rows
+        self.rule_of = np.empty(R, dtype=np.int64)
+        for i, g in enumerate(self.rules):
+            self.local[g.rows], self.rule_of[g.rows] = np.arange(g.rows.size), i
         self.n_resets = np.zeros(R, dtype=np.int64)
 
         self.pilots = Served.of("pilot", list(pilots), B, p.dt_s)
@@ -200,13 +236,24 @@ class CoPerformance:
         self.prob = np.full(R, np.nan)
         self.alarm = np.zeros(R, dtype=bool)
         self.assist_hist = np.zeros((R, N)) if self.helpers else None
-        self.follower = make_follower(trial.follow, R, trial.acceptance_prob, p.dt_s, N, trial.ref_frame_rate_hz,
-                                      trial.pilot_noise)
         self.pilot_only = np.full(R, ACTOR_PILOT, dtype=np.int8)
         self.mixed = bool(self.helpers) and bool(self.solo.any())
         self.gate = crash_gate.gate if crash_gate is not None else GateParams()
         self.gated = crash_gate is not None and crash_gate.evaluate == "gated"
         self.safe_rad, self.danger_rad = np.radians(self.gate.safe_deg), np.radians(self.gate.danger_deg)
+
+    def _engine_draws(self):
+        """Every row's engine draws (`engine_draws`) under its own rule's parameters."""
+        if len(self.rules) == 1:
+            return engine_draws(self.p, self.trial, [g["engine"] for g in self.gens], self.n_steps)
+        out = None
+        for g in self.rules:
+            mine = engine_draws(self.p, g.trial, [self.gens[r]["engine"] for r in g.rows], self.n_steps)
+            if out is None:
+                out = [np.empty((self.n_rows, *a.shape[1:])) for a in mine]
+            for whole, part in zip(out, mine):
+                whole[g.rows] = part
+        return tuple(out)
 
     def window(self, s: Schedule, n: int, sel=slice(None)) -> np.ndarray:
         """Windows at step n of the rows `sel` (a slice or global indices), shape (rows, W, 4)."""
@@ -266,11 +313,20 @@ class CoPerformance:
         """Executed deflection (clipped) and actor of step n by the follow rule."""
         if not self.helpers:
             return self.pilot_out, self.pilot_only
-        f = self.follower
-        d, actor = f.execute(n, trig, self.pilot_out, self.assist_hist, self.accept_u[:, n], self.noise[:, n],
-                             self.tau[:, n])
+        if len(self.rules) == 1:
+            f = self.rules[0].follower
+            d, actor = f.execute(n, trig, self.pilot_out, self.assist_hist, self.accept_u[:, n], self.noise[:, n],
+                                 self.tau[:, n])
+            changed = actor is not f.pilot_only or f.pilot_noise
+        else:  # each rule's follower on its own rows (it reads the assistant history by global row)
+            d, actor = np.empty(self.n_rows), np.empty(self.n_rows, dtype=np.int8)
+            for g in self.rules:
+                s = g.sel
+                d[s], actor[s] = g.follower.execute(n, trig[s], self.pilot_out[s], self.assist_hist,
+                                                    self.accept_u[s, n], self.noise[s, n], self.tau[s, n])
+            changed = True
         d = physics.clip_unit(d)
-        if self.mixed and (actor is not f.pilot_only or f.pilot_noise):  # solo cells: the pilot's own action
+        if self.mixed and changed:  # solo cells: the pilot's own action
             d = np.where(self.solo, self.pilot_out, d)
             actor = np.where(self.solo, ACTOR_PILOT, actor).astype(np.int8)
         return d, actor
@@ -310,7 +366,10 @@ class CoPerformance:
         self.buf[c, lo:hi, THETA] = theta[c, None]
         if n + 1 < N:
             self.log.reset[c, n + 1] = True
-        self.follower.end_episode(c)
+        for i, g in enumerate(self.rules):
+            mine = c[self.rule_of[c] == i]
+            if mine.size:
+                g.follower.end_episode(self.local[mine])
         self.alarm[c] = False
         for u in self.served:
             mine = c[u.mask[c]]

@@ -47,7 +47,7 @@ def simulate(
 
 def simulate_cells(
     physics_params: physics.PhysicsParams,
-    trial: TrialParams,
+    trial: TrialParams | Sequence[TrialParams],
     pilot: Policy | Sequence[Policy],
     assistants: Sequence[Policy | None],
     crash_gate: CrashGate | None = None,
@@ -65,6 +65,11 @@ def simulate_cells(
     that appears in several cells (e.g. the same assistant for several pilots). The crash
     predictor gets all rows (gated: those where it can change the decision). A cell whose
     assistant is None never follows suggestions (its assistant output is logged as NaN).
+
+    `trial` is one TrialParams for every cell, or one per cell: cells may then differ in the
+    pilot-response rule (acceptance, delay, noise, `follow`; `vip.sim.coperf.SHARED_TRIAL_FIELDS`
+    must agree), each rule's rows with their own follower and engine draws, so the cells of
+    several rules share the policies' calls — and, until a suggestion is executed, their windows.
 
     A pilot that maps rows to people (`vip.data.synthetic.population_pilot`) sees the cell-major
     rows, so it belongs in single-cell calls. `stats`, if given, receives per role the seconds,
@@ -88,7 +93,7 @@ def simulate_cells(
             stats[f"net_{role}_s"] = sum(u.seconds for u in mine)
             stats[f"net_{role}_calls"] = sum(u.calls for u in mine)
             stats[f"net_{role}_rows"] = sum(u.rows_evaluated for u in mine)
-    B = trial.n_trials
+    B = k.trial.n_trials
     return [_cell_log(k.log, slice(c * B, (c + 1) * B)) for c in range(C)]
 
 

@@ -76,26 +76,28 @@ def triggered(theta_rad: np.ndarray, alarm: np.ndarray | None, gate: GateParams)
 
 
 def make_follower(follow: str, n_trials: int, acceptance_prob: float, dt_s: float, n_steps: int,
-                  ref_frame_rate_hz: float, pilot_noise: bool | None):
-    """The follower of rule `follow` (see the module docstring); pilot_noise None = the rule's own."""
+                  ref_frame_rate_hz: float, pilot_noise: bool | None, history_rows: np.ndarray | None = None):
+    """The follower of rule `follow` (see the module docstring); pilot_noise None = the rule's own.
+    `history_rows`: the rows of the assistant history its trials are (None: 0 … n_trials−1)."""
     if follow not in FOLLOW:
         raise ValueError(f"follow={follow!r}: expected one of {', '.join(FOLLOW)}")
     noisy = (follow == "ref") if pilot_noise is None else bool(pilot_noise)
     if follow == "ref":
-        return RefFollower(n_trials, acceptance_prob, ref_frame_rate_hz, n_steps, noisy)
-    return SuggestionFollower(n_trials, acceptance_prob, dt_s, follow, noisy)
+        return RefFollower(n_trials, acceptance_prob, ref_frame_rate_hz, n_steps, noisy, history_rows)
+    return SuggestionFollower(n_trials, acceptance_prob, dt_s, follow, noisy, history_rows)
 
 
 class SuggestionFollower:
     """Per-trial episode state of the lagged and onset rules.
 
-    `assistant_history[b, n]` must hold the assistant's raw output at step n (the kernel,
-    `vip.sim.coperf`, writes it before calling `execute`)."""
+    `assistant_history[h, n]` must hold the assistant's raw output at step n for the trial whose
+    history row is h (`history_rows`; the kernel, `vip.sim.coperf`, writes it before calling
+    `execute`)."""
 
     FOLLOW = ("lagged", "onset")
 
     def __init__(self, n_trials: int, acceptance_prob: float, dt_s: float, follow: str = "lagged",
-                 pilot_noise: bool = False):
+                 pilot_noise: bool = False, history_rows: np.ndarray | None = None):
         if follow not in self.FOLLOW:
             raise ValueError(f"follow={follow!r}: expected one of {', '.join(FOLLOW)}")
         self.lagged = follow == "lagged"
@@ -105,7 +107,7 @@ class SuggestionFollower:
         self.prev_triggered = np.zeros(n_trials, dtype=bool)
         self.start = np.zeros(n_trials, dtype=np.int64)
         self.delay = np.zeros(n_trials, dtype=np.int64)
-        self.rows = np.arange(n_trials)
+        self.rows = np.arange(n_trials) if history_rows is None else np.asarray(history_rows)
         self.pilot_only = np.full(n_trials, ACTOR_PILOT, dtype=np.int8)
 
     def end_episode(self, rows: np.ndarray) -> None:
@@ -146,10 +148,10 @@ class RefFollower:
     """Per-trial state of the ref rule: the suggestion queue, t_ref and the virtual frame clock.
 
     The queue of trial b is `queue[b, head[b]:tail[b]]` (at most one entry per step is appended,
-    so n_steps columns always suffice)."""
+    so n_steps columns always suffice). `history_rows`: as in SuggestionFollower."""
 
     def __init__(self, n_trials: int, acceptance_prob: float, frame_rate_hz: float, n_steps: int,
-                 pilot_noise: bool = True):
+                 pilot_noise: bool = True, history_rows: np.ndarray | None = None):
         if not frame_rate_hz > 0:
             raise ValueError(f"ref_frame_rate_hz={frame_rate_hz!r}: expected a rate > 0 frames/s")
         self.p = acceptance_prob
@@ -160,6 +162,7 @@ class RefFollower:
         self.tail = np.zeros(n_trials, dtype=np.int64)
         self.t_ref_s = np.zeros(n_trials)
         self.frames = np.zeros(n_trials, dtype=np.int64)  # clock ticks counted so far
+        self.history_rows = slice(None) if history_rows is None else np.asarray(history_rows)
         self.pilot_only = np.full(n_trials, ACTOR_PILOT, dtype=np.int8)
 
     def end_episode(self, rows: np.ndarray) -> None:
@@ -189,7 +192,7 @@ class RefFollower:
         own = pilot + noise if self.pilot_noise else pilot
         if not trig.any():
             return own, self.pilot_only
-        a = assistant_history[:, n]
+        a = assistant_history[self.history_rows, n]
         reacting = trig & (t - self.t_ref_s < tau_s)
         if reacting.any():
             r = np.flatnonzero(reacting)

@@ -15,6 +15,7 @@ import pandas as pd
 from mlflow.tracking import MlflowClient
 from sklearn.cluster import KMeans
 
+from vip.mlflow_names import Model
 from vip.models.zoo import fmt_seconds, parse_registered_name
 from vip.solo_flights import FEATURES
 from vip.twins.fidelity import GROUPS, SUBSET_OF_GROUP, fidelity_error
@@ -57,7 +58,7 @@ def zoo_versions(source: str = "mars") -> list:
     `vip-dl-*-<source>` zoo model (no variant), by name."""
     client = MlflowClient()
     out = []
-    for rm in client.search_registered_models(filter_string="name LIKE 'vip-dl-%'", max_results=1000):
+    for rm in client.search_registered_models(filter_string=f"name LIKE '{Model.DL}%'", max_results=1000):
         p = parse_registered_name(rm.name)
         if p is None or p["source"] != source or p["variant"]:
             continue

@@ -23,7 +23,7 @@ import pandas as pd
 
 from vip import registry, tracking
 from vip.config import ConfigError, physics_params
-from vip.mlflow_names import Tag
+from vip.mlflow_names import Model, Tag
 from vip.models.threads import one_torch_thread
 from vip.policies.twin_card import card_of_version, twin_card
 from vip.sim.physics import PhysicsParams
@@ -177,7 +177,7 @@ def select_stage(s: Settings, flights: SoloFlights, confirm_flights: SoloFlights
     for g in GROUPS:
         r = table.loc[choice[g].index]
         mv = registry.resolve(_uri(r["name"], r["version"]))
-        point_role(f"vip-twin-{g}-mars", f"{g}_mars", mv, choice[g].spread)
+        point_role(Model.twin(g, "mars"), f"{g}_mars", mv, choice[g].spread)
         chosen[g] = ZooNetwork.of(f"{r['name']}/{r['version']}")
         sources[g] = [ZooNetwork.of(f"{table.loc[i, 'name']}/{table.loc[i, 'version']}")
                       for i in vip_twin_sources(choice[g])]
@@ -189,7 +189,7 @@ def select_stage(s: Settings, flights: SoloFlights, confirm_flights: SoloFlights
 
 def registered_mars_twins() -> dict[str, ZooNetwork]:
     """The MARS twins an earlier selection registered (their cards' networks)."""
-    return {g: ZooNetwork.of(twin_card(f"models:/vip-twin-{g}-mars@{g}_mars").network) for g in GROUPS}
+    return {g: ZooNetwork.of(twin_card(Model.twin_uri(g, "mars")).network) for g in GROUPS}
 
 
 def _train_args(s: Settings) -> list[str]:
@@ -223,7 +223,7 @@ def twins_stage(s: Settings, confirm_flights: SoloFlights, chosen: dict[str, Zoo
 
         best, tried = pick_vip_twin(sources.get(g) or [chosen[g]], fit_and_fly, s.vip_candidates, s.tolerance)
         mv = registry.resolve(_uri(best.registered_name, best.version))
-        point_role(f"vip-twin-{g}-vip", f"{g}_vip", mv, best.spread)
+        point_role(Model.twin(g, "vip"), f"{g}_vip", mv, best.spread)
         print(f"[vip] {g}_vip → {mv.name} v{mv.version} (from {best.continued_from}), spread {best.spread:g}")
         for k, out in enumerate(tried, 1):
             trained[f"{g}_vip" if out is best else f"{g}_vip try {k} (not chosen)"] = out
@@ -243,7 +243,7 @@ def fidelity_stage(s: Settings, confirm_flights: SoloFlights, refs: References) 
     twins = {}
     for src in ("mars", "vip"):
         for g in GROUPS:
-            uri = f"models:/vip-twin-{g}-{src}@{g}_{src}"
+            uri = Model.twin_uri(g, src)
             try:
                 mv = registry.resolve(uri)
             except registry.ModelNotRegistered:
@@ -272,7 +272,7 @@ def previous_selection(report: Path) -> Selection | None:
     table = pd.read_csv(prev)
     choice = {}
     for g in GROUPS:
-        name = twin_card(f"models:/vip-twin-{g}-mars@{g}_mars").network.rpartition("/")[0]
+        name = twin_card(Model.twin_uri(g, "mars")).network.rpartition("/")[0]
         choice[g] = Choice(index=int(table.index[table["name"] == name][0]), reference="synthetic people")
     return Selection(table, choice, math.nan)
 

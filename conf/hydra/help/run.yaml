@@ -34,6 +34,7 @@ template: |-
     trial.follow=ref                       how the pilot takes a cue: ref | lagged | onset, with
                                            trial.reaction_delay_s, trial.acceptance_prob
     'pilots=[a,b]' 'assistants=[c,d]'      a cell group: every pilot × assistant in one engine call
+    'responses=[lagged_0.4,ref_20]'        … × every listed pilot-response rule (conf/response/)
     profile=quick                          the trained models' alias: models:/<name>@quick | @paper
     inference.runtime=torch                how the networks run: torch | onnx | auto (conf/config.yaml)
     force=true                             rerun cells already FINISHED with the same config
