@@ -60,7 +60,7 @@ sensitivity: ## the answer under 11 pilot-response rules: 6 twins × 9 assistant
 	$(PY) -m vip.run -m experiment=digital_twins_sensitivity profile=$(PROFILE) $(RUN_ARGS)
 
 rules: ## three other pilot-response rules at the grid's trials per cell (lagged 0.4 s, onset 0.4 s, REF's at 20 frames/s) → outputs/reports_rules/
-	$(PY) -m vip.run -m experiment=digital_twins_sensitivity 'responses=[lagged_0.4,onset_0.4,ref_20]' trial.n_trials=$(GRID_TRIALS) tracking.experiment=digital_twins_rules profile=$(PROFILE) $(RUN_ARGS)
+	$(PY) -m vip.run -m experiment=digital_twins_sensitivity response=lagged_0.4,onset_0.4,ref_20 trial.n_trials=$(GRID_TRIALS) tracking.experiment=digital_twins_rules profile=$(PROFILE) $(RUN_ARGS)
 	$(PY) -m vip.report sensitivity_experiment=digital_twins_rules out_dir=outputs/reports_rules
 
 grid-full: ## the appendix grid (26 assistants): trains the five extra DL assistants, then runs it

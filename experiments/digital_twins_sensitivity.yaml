@@ -22,16 +22,18 @@ tracking:
   experiment: digital_twins_sensitivity
   log_plots: false
   log_trials: false            # the sensitivity report needs per-trial metrics only
+pilots: [good_vip, med_vip, bad_vip, good_mars, med_mars, bad_mars]
 assistants: [none, sac, ddpg, sac_bc, ddpg_bc, sac_airl, mlp_gmb_0, lstm_g_0.2, gru_g_0.2]
-responses: [immediate, lagged_0.1, lagged_0.2, lagged_0.4, onset_0.1, onset_0.2, onset_0.4, ref_60, ref_20,
-            accept_0.5, accept_1.0]
 
-# Two cell groups (one job per worker), each 3 twins × 9 assistants × 11 rules = 297 cells: every
-# network is evaluated once per update for the rows of all the rules it flies under, and rows
-# whose windows are still identical across rules (trials of a pilot before a suggestion is
-# executed; solo trials throughout) are evaluated once. To run some rules only:
-#   python -m vip.run -m experiment=digital_twins_sensitivity 'responses=[lagged_0.4,ref_20]'
+# One cell group (job) per rule, 6 twins × 9 assistants each. The cells of several rules can also
+# run as one group (`responses=[...]` instead of this sweep: each network evaluated once per update
+# for all the rules' rows). Measured on the quick store, 2 workers, as 2 groups of 3 twins × 9
+# assistants × 11 rules: the sweep's runs span 6:41 instead of 7:49 and its networks take 20 % less
+# CPU (pilots, assistants), but the command takes as long (9:36 with its 1:43 preflight, as the
+# per-rule sweep from the grid's end in a fresh-clone reproduction), the MARS twins' group running
+# 30 % longer than the VIP twins'; and torch networks' last-bit batch-size differences move the
+# trials of 386 of the 594 cells (crash counts of 140), so the README's figures are this layout's.
 hydra:
   sweeper:
     params:
-      pilots: '[good_vip,med_vip,bad_vip],[good_mars,med_mars,bad_mars]'
+      response: immediate,lagged_0.1,lagged_0.2,lagged_0.4,onset_0.1,onset_0.2,onset_0.4,ref_60,ref_20,accept_0.5,accept_1.0

@@ -160,7 +160,7 @@ def test_tiny_training_run_through_vip_train(store, tmp_path, monkeypatch):
     import mlflow
 
     uri = mlflow.get_tracking_uri()
-    with initialize_config_dir(config_dir=train.CONF_DIR, version_base="1.3"):
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose(config_name="train", overrides=[
             "model=dl/mlp", "model.subset=good_med_bad", "model.window_s=0.1", "model.progress=false",
             f"data.mars.path={tmp_path / 'data_all.csv'}", f"data.mars.proficiency_path={tmp_path / 'prof.csv'}",
