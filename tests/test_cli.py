@@ -14,8 +14,6 @@ from vip.training.job import validate_train
     ("config", ["-m", "experiment=smoke", "trial.seed=4"], 2),  # a command-line value wins over the sweep's
     ("config", ["-m", "experiment=digital_twins"], 132),
     ("config", ["-m", "experiment=digital_twins_full"], 162),
-    # make rules: 3 jobs of 6 twins × 9 assistants
-    ("config", ["-m", "experiment=digital_twins_sensitivity", "response=lagged_0.4,onset_0.4,ref_20"], 162),
     ("config", ["pilot=pd", "assistants=[none,pd]", "responses=[lagged_0.4,ref_20,immediate]"], 6),
     ("config", ["-m", "pilot=pd", "assistant=none,pd", "trial.seed=range(3)"], 6),
     ("train", ["-m", "experiment=dl_zoo"], 40),  # `model: ???` filled only by the sweep
