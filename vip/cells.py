@@ -4,9 +4,10 @@ The library behind `python -m vip.run` (vip/run.py, the entry point). One cell =
 assistant × crash predictor × trial parameters → B trials simulated in lockstep → per-trial and
 per-cell metrics → one MLflow run (nested under the sweep's parent run in multirun mode).
 
-A job with `assistants=[a,b,...]` and/or `pilots=[p,q,...]` is a *cell group*: every listed pilot
-(or the job's pilot) × every listed assistant (or the job's assistant), each cell composed as
-`pilot=<entry> assistant=<entry>` with the job's other overrides, all simulated in one engine call
+A job with `assistants=[a,b,...]`, `pilots=[p,q,...]` and/or `responses=[r,s,...]` is a *cell
+group*: every listed pilot (or the job's pilot) × every listed assistant (or the job's assistant)
+× every listed pilot-response rule (or the job's), each cell composed as `pilot=<entry>
+assistant=<entry> response=<entry>` with the job's other overrides, all simulated in one engine call
 (`vip.sim.engine.simulate_cells`: each pilot and each assistant network runs once per update for
 all the cells it is in, the crash predictor once for all) and logged as separate runs, the same
 runs the cells give as one job each.
@@ -33,7 +34,6 @@ from vip.models.threads import one_torch_thread
 from vip.policies.inference import REFERENCE
 from vip.registry import parse, resolved_models
 from vip.sensitivity import rule_label
-from vip.sim.coperf import SHARED_TRIAL_FIELDS
 from vip.sim.engine import CrashGate, simulate_cells
 
 MODEL_ROLES = ("pilot", "assistant", "crash_predictor")  # the config sections that may name a registered model
@@ -123,11 +123,9 @@ def simulate_group(rcs: list[RunConfig]):
     their rows, whatever their rule); the crash gate is built once. Returns (one TrialLog per
     cell, {"time_build_s", "time_simulate_s"} of the whole call)."""
     first = rcs[0]
-    for rc in rcs[1:]:
-        if (rc.physics, rc.crash_predictor, rc.inference) != (first.physics, first.crash_predictor, first.inference) \
-                or any(getattr(rc.trial, f) != getattr(first.trial, f) for f in SHARED_TRIAL_FIELDS):
-            raise ValueError("cells simulated together must share physics, crash_predictor, inference and "
-                             f"trial.{{{', '.join(SHARED_TRIAL_FIELDS)}}}")
+    for rc in rcs[1:]:  # the trials' count, duration and seed the engine checks (simulate_cells)
+        if (rc.physics, rc.crash_predictor, rc.inference) != (first.physics, first.crash_predictor, first.inference):
+            raise ValueError("cells simulated together must share physics, crash_predictor and inference")
     t0 = time.perf_counter()
     built: dict[tuple[str, str], object] = {}
 

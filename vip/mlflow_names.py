@@ -1,6 +1,7 @@
 """The names this project writes into MLflow, stated once: run tags, a cell's artifacts, the
-registered models' name families, and the filter clause that finds runs by a tag. Every writer and reader of a tag uses these, so a renamed tag cannot leave a
-reader behind (the report, the resume check and the UI link all search by tag)."""
+registered models' name families, and the filter clause that finds runs by a tag. Every writer and
+reader of a tag uses these, so a renamed tag cannot leave a reader behind (the report, the resume
+check and the UI link all search by tag)."""
 from __future__ import annotations
 
 

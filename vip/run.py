@@ -5,12 +5,8 @@ lockstep → per-trial and per-cell metrics → one MLflow run (nested under the
 in multirun mode). Every config is composed and validated before anything runs, so a typo or an
 out-of-range value costs one line and a non-zero exit, never a half-finished sweep.
 
-A job with `assistants=[a,b,...]` and/or `pilots=[p,q,...]` is a *cell group*: every listed pilot
-(or the job's pilot) × every listed assistant (or the job's assistant), each cell composed as
-`pilot=<entry> assistant=<entry>` with the job's other overrides, all simulated in one engine call
-(`vip.sim.engine.simulate_cells`: each pilot and each assistant network runs once per update for
-all the cells it is in, the crash predictor once for all) and logged as separate runs, the same
-runs the cells give as one job each:
+Cell groups (`pilots=[...]`, `assistants=[...]`, `responses=[...]`: several cells in one engine
+call, logged as the runs the cells give as one job each) are described in vip.cells:
     python -m vip.run -m pilot=pd,human_good 'assistants=[none,pd]'     # 2 jobs, 4 cell runs
     python -m vip.run 'pilots=[pd,human_good]' 'assistants=[none,pd]'   # 1 job, the same 4 runs
 """

@@ -203,10 +203,6 @@ class CoPerformance:
         self.rules = [Rule(t, (np.asarray(cs)[:, None] * B + np.arange(B)).ravel(), R, p.dt_s, N)
                       for t, cs in by_rule.items()]
         theta0, self.reset_pool, self.accept_u, self.noise, self.tau = self._engine_draws()
-        self.local = np.empty(R, dtype=np.int64)  # a row's index among its rule's rows
-        self.rule_of = np.empty(R, dtype=np.int64)
-        for i, g in enumerate(self.rules):
-            self.local[g.rows], self.rule_of[g.rows] = np.arange(g.rows.size), i
         self.n_resets = np.zeros(R, dtype=np.int64)
 
         self.pilots = Served.of("pilot", list(pilots), B, p.dt_s)
@@ -366,10 +362,10 @@ class CoPerformance:
         self.buf[c, lo:hi, THETA] = theta[c, None]
         if n + 1 < N:
             self.log.reset[c, n + 1] = True
-        for i, g in enumerate(self.rules):
-            mine = c[self.rule_of[c] == i]
+        for g in self.rules:  # each follower indexes its trials by their place among its rule's rows
+            mine = np.flatnonzero(np.isin(g.rows, c))
             if mine.size:
-                g.follower.end_episode(self.local[mine])
+                g.follower.end_episode(mine)
         self.alarm[c] = False
         for u in self.served:
             mine = c[u.mask[c]]
