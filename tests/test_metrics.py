@@ -408,3 +408,24 @@ def test_a_remembered_wilcoxon_p_is_scipys_for_every_vector_of_its_rank_pattern(
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     assert _wilcoxon_p(d)[0] == float(stats.wilcoxon(d).pvalue)
+
+
+def test_the_counted_sign_flip_p_is_scipys_permutation_p():
+    """With ties or zeros at n ≤ 13 the p is counted (`_sign_flip_p`), not asked of scipy's
+    permutation test: it must be scipy's p to the last bit, for every pattern tried."""
+    from vip.metrics import PERMUTATION_MAX_N, _WILCOXON_P, _wilcoxon_p
+
+    rng = np.random.default_rng(11)
+    tried = 0
+    for n in range(2, PERMUTATION_MAX_N + 1):
+        for _ in range(4):
+            d = rng.integers(-4, 5, size=n).astype(float) * rng.choice([1.0, 2.5], size=n)
+            if not np.any(d != 0):
+                continue
+            _WILCOXON_P.clear()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                want = float(stats.wilcoxon(d).pvalue)
+            assert _wilcoxon_p(d)[0] == want, d
+            tried += 1
+    assert tried > 40

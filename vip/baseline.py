@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import tempfile
 import time
+from pathlib import Path
+from urllib.parse import urlparse
+from urllib.request import url2pathname
 
 import numpy as np
 import pandas as pd
@@ -23,7 +26,14 @@ from vip import metrics
 from vip.mlflow_names import Artifact, Tag, where
 
 
-def read_per_trial(client: MlflowClient, run_id: str) -> pd.DataFrame:
+def read_per_trial(client: MlflowClient, run_id: str, artifact_uri: str | None = None) -> pd.DataFrame:
+    """A cell run's per-trial metrics. Given the run's `artifact_uri` (from the search that found
+    it) and a local store, the file is read where it lies: a download costs ~50 ms of store
+    queries per run, most of a report's reading of ~700 runs."""
+    if artifact_uri and artifact_uri.startswith("file://"):
+        path = Path(url2pathname(urlparse(artifact_uri).path)) / Artifact.PER_TRIAL
+        if path.is_file():
+            return pd.read_csv(path, index_col="trial")
     with tempfile.TemporaryDirectory() as tmp:
         path = client.download_artifacts(run_id, Artifact.PER_TRIAL, tmp)
         return pd.read_csv(path, index_col="trial")
@@ -60,11 +70,11 @@ def fill_differences(experiment_id: str, baseline_key: str) -> int:
             and r.data.tags.get(Tag.DIFFS_SOLO_RUN) != solo_id]
     if not todo:
         return 0
-    solo_trials = read_per_trial(client, solo_id)
+    solo_trials = read_per_trial(client, solo_id, solo.info.artifact_uri)
     now = int(time.time() * 1000)
     updated = 0
     for r in todo:
-        diffs = difference_metrics(read_per_trial(client, r.info.run_id), solo_trials)
+        diffs = difference_metrics(read_per_trial(client, r.info.run_id, r.info.artifact_uri), solo_trials)
         try:  # metrics and the tag in one batch (one transaction in the sqlite store)
             client.log_batch(r.info.run_id, metrics=[Metric(k, v, now, 0) for k, v in diffs.items()],
                              tags=[RunTag(Tag.DIFFS_SOLO_RUN, solo_id)])

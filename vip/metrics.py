@@ -286,25 +286,51 @@ def _wilcoxon_p(diff: np.ndarray) -> tuple[float, str]:
         return float("nan"), "wilcoxon: all differences zero"
     key = _signed_ranks(diff)
     if key not in _WILCOXON_P:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            _WILCOXON_P[key] = float(stats.wilcoxon(diff).pvalue)
+        n_zero, signed = key
+        ranks = [r for _, r in signed]
+        if diff.size <= PERMUTATION_MAX_N and (n_zero > 0 or len(set(ranks)) < len(ranks)):
+            _WILCOXON_P[key] = _sign_flip_p(n_zero, signed)
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                _WILCOXON_P[key] = float(stats.wilcoxon(diff).pvalue)
     return _WILCOXON_P[key], ""
 
 
 # scipy.stats.wilcoxon's p (zero differences dropped) is a function of the signed midranks of the
 # nonzero differences and the number of zeros alone: its exact, permutation and normal branches
 # all read the ranks, never the values, and their sums of half-integer ranks are exact in floating
-# point. With ties and at most 13 pairs scipy enumerates all 2^n sign flips (~0.2 s a call), and a
-# report asks ~9000 times, mostly about count metrics with repeating rank patterns: one scipy call
-# per pattern gives the same p for every other difference vector of that pattern.
+# point. A report asks ~9000 times, mostly about count metrics with repeating rank patterns: one
+# answer per pattern serves every other difference vector of that pattern.
 _WILCOXON_P: dict[tuple, float] = {}
+# With ties or zeros and at most this many pairs, scipy's default is its permutation test over all
+# 2^n sign flips, which calls its statistic once per flip (~0.4 s a pattern, ~4 min for a quick
+# report's sensitivity tables); `_sign_flip_p` counts the same null distribution at once.
+PERMUTATION_MAX_N = 13
 
 
 def _signed_ranks(diff: np.ndarray) -> tuple:
     nonzero = diff[diff != 0]
     ranks = stats.rankdata(np.abs(nonzero))
     return len(diff) - len(nonzero), tuple(sorted(zip(np.sign(nonzero).tolist(), ranks.tolist())))
+
+
+def _sign_flip_p(n_zero: int, signed: tuple) -> float:
+    """scipy.stats.wilcoxon's two-sided p by its permutation branch, counted exactly: the statistic
+    is R+ (the sum of the positive differences' midranks); its null distribution is R+ under all
+    2^n sign flips (a zero stays zero: each subset of the nonzero differences 2^n_zero times);
+    p = min(2·min(P(R+ ≤ observed), P(R+ ≥ observed)), 1). Twice the midranks are integers, so
+    the counts are exact; scipy's relative tolerance (100 ε·R+) is below the 0.5 that separates
+    two values of R+, so it changes no count, and count / 2^n is the float division scipy does."""
+    twice = np.array([round(2 * r) for _, r in signed], dtype=np.int64)
+    observed = int(sum(t for (sign, _), t in zip(signed, twice) if sign > 0))
+    k = twice.size
+    bits = (np.arange(2 ** k, dtype=np.int64)[:, None] >> np.arange(k, dtype=np.int64)) & 1
+    null = bits @ twice  # R+ (doubled) of every subset of the nonzero differences made positive
+    total = 2 ** (k + n_zero)
+    less = int(np.count_nonzero(null <= observed)) * 2 ** n_zero / total
+    greater = int(np.count_nonzero(null >= observed)) * 2 ** n_zero / total
+    return float(min(min(less, greater) * 2, 1.0))
 
 
 def paired_differences(assisted: pd.DataFrame, solo: pd.DataFrame, seed: int = 0,

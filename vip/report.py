@@ -75,7 +75,8 @@ def cell_runs(experiment: str, filter_string: str = "") -> pd.DataFrame:
         if t.get(Tag.RESUME_KEY) in seen:
             continue
         seen.add(t.get(Tag.RESUME_KEY))
-        rows.append({"run_id": r.info.run_id, "pilot": t.get(Tag.PILOT), "assistant": t.get(Tag.ASSISTANT),
+        rows.append({"run_id": r.info.run_id, "artifact_uri": r.info.artifact_uri,
+                     "pilot": t.get(Tag.PILOT), "assistant": t.get(Tag.ASSISTANT),
                      "crash_predictor": t.get(Tag.CRASH_PREDICTOR), "seed": int(t.get(Tag.SEED, 0)),
                      "baseline_key": t.get(Tag.BASELINE_KEY), "resume_key": t.get(Tag.RESUME_KEY),
                      "assistant_target": r.data.params.get("assistant._target_", ""),
@@ -136,7 +137,7 @@ def per_trial_table(cells: pd.DataFrame) -> pd.DataFrame:
     client = MlflowClient()
     frames = []
     for row in cells.itertuples():
-        pt = read_per_trial(client, row.run_id).reset_index()
+        pt = read_per_trial(client, row.run_id, row.artifact_uri).reset_index()
         for col in ("run_id", "pilot", "assistant", "seed", "baseline_key"):
             pt[col] = getattr(row, col)
         frames.append(pt)
