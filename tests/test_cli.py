@@ -63,3 +63,25 @@ def test_tables():
     assert markdown(df.rename(columns={"crashes": "μ|θ| (°)"})).splitlines()[0] == r"| pilot | μ\|θ\| (°) | pct_destab |"
     tex = latex(df, "Solo pilots")
     assert r"pct\_destab" in tex and r"\caption{Solo pilots}" in tex and "good & 3 & 12.35" in tex
+
+
+def _kept(argv):
+    from vip.config import to_container
+
+    out = []
+    preflight(CONF_DIR, "config", argv, validate, keep=lambda o, c: out.append((o, to_container(c))))
+    return out
+
+
+@pytest.mark.skipif((__import__("os").cpu_count() or 1) < 2, reason="forked composition needs 2 cores")
+def test_cells_composed_in_forked_processes_are_the_cells_composed_here(monkeypatch):
+    import vip.cli as cli
+
+    argv = ["pilot=pd", "assistants=[none,pd]", "responses=[lagged_0.4,ref_20,immediate]"]
+    monkeypatch.setattr(cli, "PARALLEL_MIN", 10 ** 6)
+    here = _kept(argv)
+    monkeypatch.setattr(cli, "PARALLEL_MIN", 2)
+    forked = _kept(argv)
+    assert len(here) == 6 and forked == here
+    with pytest.raises(ConfigError, match="assistants entry 'bogus'"):  # an error names its cell, as here
+        preflight(CONF_DIR, "config", ["pilot=pd", "assistants=[none,bogus,pd]"], validate)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from vip import metrics, registry, tracking
+from vip import composed_cells, metrics, registry, tracking
 from vip.baseline import fill_differences
 from vip.cli import fail
 from vip.config import (CONF_DIR, RunConfig, build_policy, cell_overrides, group_choices, group_members,
@@ -204,14 +204,19 @@ def prepare_cell(cfg: DictConfig) -> Cell:
 
 def compose_group(members: dict[str, list[str]]) -> list[DictConfig]:
     """Inside a Hydra job: the config of each cell of a group, composed from the job's own
-    overrides with `pilot=<option> assistant=<option>` (`vip.config.cell_overrides`)."""
+    overrides with `pilot=<option> assistant=<option>` (`vip.config.cell_overrides`) — or, when
+    the sweep's preflight composed it already, that config (vip.composed_cells)."""
     from hydra import compose
     from hydra.core.hydra_config import HydraConfig
 
     hc = HydraConfig.get()
     overrides = list(hc.overrides.task)
-    return [compose(config_name=hc.job.config_name, overrides=cell_overrides(overrides, choice))
-            for choice in group_choices(members)]
+    cells = []
+    for choice in group_choices(members):
+        mine = cell_overrides(overrides, choice)
+        cfg = composed_cells.lookup(mine)
+        cells.append(cfg if cfg is not None else compose(config_name=hc.job.config_name, overrides=mine))
+    return cells
 
 
 def run_cell(cfg: DictConfig):

@@ -11,8 +11,11 @@ its label.
 from __future__ import annotations
 
 import itertools
+import multiprocessing
+import os
 import re
 import sys
+import time
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -121,13 +124,17 @@ def _composes(conf_dir: str, config_name: str, overrides: list[str]) -> bool:
 
 def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[], object],
             validate: Callable[[object], object], argv: list[str] | None = None,
-            after_preflight: Callable[[], None] | None = None, cells: CellsOf | None = group_cells) -> None:
+            after_preflight: Callable[[], None] | None = None, cells: CellsOf | None = group_cells,
+            keep: Callable[[list[str], object], None] | None = None,
+            after_run: Callable[[], None] | None = None) -> None:
     """Validate every job of the command line, then hand it to Hydra; exit 1 if any job FAILED.
 
     `+experiment=x` is accepted as a synonym of `experiment=x` (the group is in the defaults list).
     `--help` is Hydra's, or `app_help` when Hydra could not compose the config to show it (a
     required group unset). Every tracking server the jobs name must answer before anything runs
-    (`vip.tracking.check_reachable`). `cells`: see `preflight`."""
+    (`vip.tracking.check_reachable`). `cells`, `keep`: see `preflight`; `after_run` runs when
+    Hydra returns or raises (clean-up of what `after_preflight` made).
+    A multirun says how many cells it checked, and how long that took."""
     argv = sys.argv[1:] if argv is None else argv
     argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
     if any(a in HELP_FLAGS for a in argv):  # help only: nothing is validated, loaded or contacted
@@ -150,16 +157,26 @@ def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[],
             stores.setdefault(f"{section.get('uri')} {section.get('registry_uri')}", section)
         return validate(cfg)
 
+    multirun = split_args(argv)[1]
+    t = time.perf_counter()
+    if multirun:
+        print(f"[{prog}] composing and validating every cell of the sweep before anything runs", flush=True)
     try:
-        preflight(conf_dir, config_name, argv, checked, cells)
+        n = preflight(conf_dir, config_name, argv, checked, cells, keep)
         for section in stores.values():
             tracking.check_reachable(section)
     except (ConfigError, tracking.StoreUnreachable) as e:
         fail(prog, str(e))
-    if after_preflight is not None:
-        after_preflight()
-    sys.argv = [sys.argv[0], *argv]
-    hydra_main()
+    if multirun:
+        print(f"[{prog}] {n} cells valid ({time.perf_counter() - t:.1f} s)", flush=True)
+    try:
+        if after_preflight is not None:
+            after_preflight()
+        sys.argv = [sys.argv[0], *argv]
+        hydra_main()
+    finally:
+        if after_run is not None:
+            after_run()
     exit_on_failed_jobs(prog)
 
 
@@ -251,15 +268,44 @@ def _compose_for_sweep(conf_dir: str, config_name: str, combo: list[str], multir
         return cfg
 
 
+# Composing one cell costs ~0.14 s (half of it Hydra's own config); from this many cells on, the
+# preflight composes them in forked processes, one per core (the sensitivity sweep's 594: 83 → ~45 s).
+PARALLEL_MIN = 64
+_FORKED: dict = {}  # what `_compose_cell` needs, set before forking: config name, base config, conf dir
+
+
+def _compose_cell(overrides: list[str]):
+    """(the composed cell, None) or (None, the one-line reason it does not compose)."""
+    try:
+        return compose(config_name=_FORKED["config_name"], overrides=overrides, return_hydra_config=True), None
+    except (HydraException, OmegaConfBaseException) as e:
+        msg = _with_options(_first_line(e, _FORKED["base"]), _FORKED["conf_dir"])
+        return None, re.sub(r"^In '[^']*': ", "", msg)  # the label says where
+
+
+def _compose_cells(cells: list[list[str]]) -> list:
+    """`_compose_cell` of each, in order: in this process, or for many cells on a machine with
+    several cores in forked ones (they inherit Hydra's initialised config search path)."""
+    workers = min(os.cpu_count() or 1, 8)
+    if len(cells) < PARALLEL_MIN or workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        return [_compose_cell(o) for o in cells]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork")) as pool:
+        return list(pool.map(_compose_cell, cells, chunksize=max(1, len(cells) // (4 * workers))))
+
+
 def preflight(conf_dir: str, config_name: str, argv: list[str],
-              validate: Callable[[object], object], cells: CellsOf | None = group_cells) -> int:
+              validate: Callable[[object], object], cells: CellsOf | None = group_cells,
+              keep: Callable[[list[str], object], None] | None = None) -> int:
     """Compose + validate every job of the command line; returns the number of cells validated.
 
     `cells(job, overrides)` says whether a composed job stands for several cells: None (it is one
     cell, validated as it is) or a list of (label, overrides), each composed and validated on its
     own; a composition error names the label. The default, `vip.config.group_cells`, expands a
     job with `pilots` or `assistants` set (a config without those keys, e.g. training's, is one
-    cell per job); with `cells=None` every job is one cell."""
+    cell per job); with `cells=None` every job is one cell. `keep(overrides, cfg)`, if given, is
+    called with each validated cell of a group (vip.composed_cells hands them to the jobs)."""
     overrides, multirun, info = split_args(argv)
     if info:
         return 0
@@ -273,7 +319,10 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
                 base = None
             combos = expand(overrides) if multirun else [overrides]
             checked = 0
+            pending: list[tuple[str, list[str]]] = []  # (label, overrides) of every cell of a group job
             for combo in combos:
+                if checked + len(pending) >= MAX_COMBINATIONS:
+                    break
                 cfg = _compose_for_sweep(conf_dir, config_name, combo, multirun)
                 sweep_params = OmegaConf.select(cfg, "hydra.sweeper.params") if multirun else None
                 extra = [[]]
@@ -282,8 +331,8 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
                     pairs = [f"{k}={v}" for k, v in sweep_params.items() if k.lstrip("+~") not in given]
                     extra = expand(pairs)
                 for more in extra:
-                    if checked >= MAX_COMBINATIONS:
-                        return checked
+                    if checked + len(pending) >= MAX_COMBINATIONS:
+                        break
                     job = cfg if not more else compose(config_name=config_name, overrides=combo + more,
                                                        return_hydra_config=True)
                     parts = cells(job, combo + more) if cells is not None else None
@@ -291,16 +340,15 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
                         validate(job)
                         checked += 1
                         continue
-                    for label, cell_overrides in parts:
-                        try:
-                            cell = compose(config_name=config_name, overrides=cell_overrides,
-                                           return_hydra_config=True)
-                        except (HydraException, OmegaConfBaseException) as e:
-                            msg = _with_options(_first_line(e, base), conf_dir)
-                            msg = re.sub(r"^In '[^']*': ", "", msg)  # the label says where
-                            raise ConfigError(f"{label}: {msg}") from None
-                        validate(cell)
-                        checked += 1
+                    pending.extend(parts[:MAX_COMBINATIONS - checked - len(pending)])
+            _FORKED.update(config_name=config_name, base=base, conf_dir=conf_dir)
+            for (label, cell_overrides), (cell, msg) in zip(pending, _compose_cells([o for _, o in pending])):
+                if msg is not None:
+                    raise ConfigError(f"{label}: {msg}")
+                validate(cell)
+                if keep is not None:
+                    keep(cell_overrides, cell)
+                checked += 1
             return checked
     except ConfigError:
         raise

@@ -17,6 +17,7 @@ from functools import cache
 import hydra
 from omegaconf import DictConfig
 
+from vip import composed_cells
 from vip.cli import run_app
 from vip.config import CONF_DIR
 
@@ -36,8 +37,15 @@ def _models():
 
 
 def main(argv: list[str] | None = None) -> None:
+    handoff: list[str | None] = []
+
+    def after_preflight() -> None:
+        _models().check()
+        handoff.append(composed_cells.publish())  # the jobs' cells, as the preflight composed them
+
     run_app("vip.run", CONF_DIR, "config", _hydra_main, lambda cfg: _models()(cfg), argv,
-            after_preflight=lambda: _models().check())
+            after_preflight=after_preflight, keep=composed_cells.keep,
+            after_run=lambda: composed_cells.discard(handoff[0] if handoff else None))
 
 
 if __name__ == "__main__":
