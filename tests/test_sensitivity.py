@@ -43,3 +43,14 @@ def test_crash_differences_pair_by_pilot_and_trial_within_each_rule(tmp_path):
     png = sensitivity.figure(d, tmp_path / "s.png")
     assert png.exists() and png.stat().st_size > 10_000
     assert figures.problems(png) == []
+
+
+def test_rules_come_in_the_experiments_order_whatever_order_the_store_gives():
+    t = sensitivity.with_rules(trials_frame())
+    shuffled = t.sample(frac=1.0, random_state=4)
+    ordered = sensitivity.in_rule_order(shuffled)
+    assert list(dict.fromkeys(ordered["rule"])) == ["lagged τ=0.4 s", "ref 60 fps", "ref 60 fps, p=0.5"]
+    pd.testing.assert_frame_equal(sensitivity.crash_differences(ordered),
+                                  sensitivity.crash_differences(sensitivity.in_rule_order(t[::-1])))
+    for rule, rows in ordered.groupby("rule", sort=False):  # each rule's rows keep their own order
+        assert list(rows.index) == [i for i in shuffled.index if shuffled.loc[i, "rule"] == rule]

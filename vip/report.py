@@ -333,7 +333,10 @@ def build(cfg: dict) -> dict:
     checks = solo_checks(cells)
     failed = sorted(a for a, v in checks.items() if v != "pass")
     trials = per_trial_table(cells)
-    trials.to_csv(out / "per_trial_metrics.csv", index=False)
+    # in cell order, not the store's (which follows when each job finished): two stores of equal
+    # seeds give equal files but for the run ids
+    trials.sort_values(["pilot", "assistant", "seed", "trial"], kind="stable").to_csv(
+        out / "per_trial_metrics.csv", index=False)
     written = {"per_trial": out / "per_trial_metrics.csv"}
     t1 = table1(trials)
     if not t1.empty:

@@ -22,9 +22,11 @@ import pandas as pd
 from vip import figures, metrics
 from vip import paper_agreement as pa
 from vip.differences import table3
+from vip.sim.coperf import TrialParams
 from vip.tables import markdown
 
 RULE_COLUMNS = ("follow", "reaction_delay_s", "ref_frame_rate_hz", "acceptance_prob")
+DEFAULT_ACCEPTANCE = TrialParams().acceptance_prob  # the grid's; a rule label names only another one
 PARAM_KEYS = {c: f"trial.{c}" for c in RULE_COLUMNS}  # MLflow params of a cell run
 
 
@@ -36,7 +38,7 @@ def rule_label(follow: str, reaction_delay_s: float, ref_frame_rate_hz: float, a
         base = f"ref {float(ref_frame_rate_hz):g} fps"
     else:
         base = f"{follow} τ={float(reaction_delay_s):g} s"
-    return base if float(acceptance_prob) == 0.8 else f"{base}, p={float(acceptance_prob):g}"
+    return base if float(acceptance_prob) == DEFAULT_ACCEPTANCE else f"{base}, p={float(acceptance_prob):g}"
 
 
 def pendulum_delay_s(follow: str, reaction_delay_s: float, ref_frame_rate_hz: float, dt_s: float = 0.005) -> float:
@@ -53,6 +55,26 @@ def with_rules(trials: pd.DataFrame) -> pd.DataFrame:
     t["rule"] = [rule_label(*k) for k in keys]
     t["pendulum_delay_s"] = [pendulum_delay_s(*k[:3]) for k in keys]
     return t
+
+
+FOLLOW_ORDER = ("lagged", "onset", "ref")
+
+
+def in_rule_order(trials: pd.DataFrame) -> pd.DataFrame:
+    """`trials` (with `with_rules`' columns) ordered by rule, as the experiment lists them — τ = 0,
+    lagged, onset by delay, ref by falling frame rate, then the varied acceptances — each rule's
+    rows in their own order: the tables' rows and columns then do not depend on which of a
+    sweep's jobs finished first."""
+    immediate = trials["rule"].str.startswith("immediate")
+    key = pd.DataFrame({
+        "family": [0 if i else 1 + FOLLOW_ORDER.index(f) if f in FOLLOW_ORDER else len(FOLLOW_ORDER) + 1
+                   for i, f in zip(immediate, trials["follow"])],
+        "delay": trials["reaction_delay_s"].astype(float),
+        "fps": -trials["ref_frame_rate_hz"].astype(float),
+        "p": trials["acceptance_prob"].astype(float),
+    }, index=trials.index)
+    key["varied"] = key["p"] != DEFAULT_ACCEPTANCE
+    return trials.loc[key.sort_values(["varied", "family", "delay", "fps", "p"], kind="stable").index]
 
 
 def crash_differences(trials: pd.DataFrame, metric: str = "crashes") -> pd.DataFrame:
@@ -98,7 +120,7 @@ def _t_half_width(diff: np.ndarray, level: float = 0.95) -> float:
 def panels(diffs: pd.DataFrame) -> dict[str, pd.DataFrame]:
     """The figure's panels: lagged, onset (both with the τ = 0 rule), ref, and acceptance."""
     d = diffs
-    default_p = d["acceptance_prob"] == 0.8
+    default_p = d["acceptance_prob"] == DEFAULT_ACCEPTANCE
     immediate = d["rule"].str.startswith("immediate") & default_p
     varied = d.loc[~default_p, "rule"].str.split(",").str[0]  # the rule whose acceptance was varied
     out = {
@@ -172,7 +194,7 @@ def write(trials: pd.DataFrame, families: dict[str, str], alpha: float, alike_wi
     """sensitivity_crashes.csv/.md (crash difference per rule × assistant), sensitivity_findings.csv/.md
     (which findings hold under which rule) and sensitivity_crashes.png."""
     out.mkdir(parents=True, exist_ok=True)
-    t = with_rules(trials)
+    t = in_rule_order(with_rules(trials))
     diffs = crash_differences(t)
     diffs.to_csv(out / "sensitivity_crashes.csv", index=False)
     n = int(diffs["n"].max()) if len(diffs) else 0
