@@ -28,7 +28,7 @@ def test_a_published_cell_is_found_by_its_overrides_and_nothing_is_left(monkeypa
         assert OmegaConf.is_struct(found)
         assert composed_cells.lookup(["trial.seed=4", "pilot=pd"]) is None
     finally:
-        composed_cells.discard(folder)
+        composed_cells.discard()
     assert not os.path.exists(folder) and composed_cells.ENV not in os.environ
 
 
@@ -47,8 +47,8 @@ def test_a_group_job_composes_none_of_its_cells_again(tmp_path, monkeypatch):
 
     monkeypatch.setattr(hydra, "compose", counting)  # what vip.cells.compose_group imports
     seen = []
-    discard = composed_cells.discard
-    monkeypatch.setattr(composed_cells, "discard", lambda folder: seen.append(folder) or discard(folder))
+    publish = composed_cells.publish
+    monkeypatch.setattr(composed_cells, "publish", lambda: seen.append(publish()) or seen[-1])
     monkeypatch.setattr("sys.argv", ["vip.run"])
     run.main(["-m", "hydra/launcher=basic", "pilot=pd", "assistants=[none,pd]", "trial.duration_s=1",
               "trial.n_trials=2", "tracking.log_plots=false", f"hydra.sweep.dir={tmp_path}/multirun"])

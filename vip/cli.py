@@ -269,7 +269,7 @@ def _compose_for_sweep(conf_dir: str, config_name: str, combo: list[str], multir
 
 
 # Composing one cell costs ~0.14 s (half of it Hydra's own config); from this many cells on, the
-# preflight composes them in forked processes, one per core (the sensitivity sweep's 594: 83 → ~45 s).
+# preflight composes them in forked processes, one per core (the sensitivity sweep's 594: ≈ 90 → 53 s).
 PARALLEL_MIN = 64
 _FORKED: dict = {}  # what `_compose_cell` needs, set before forking: config name, base config, conf dir
 

@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 
 ENV = "VIP_COMPOSED_CELLS"  # path of the JSON file {key: resolved cell config}
 _kept: dict[str, dict] = {}
+_folder: list[str] = []  # the folder `publish` made, for `discard`
 
 
 def key(overrides: list[str]) -> str | None:
@@ -47,22 +48,24 @@ def keep(overrides: list[str], cfg: DictConfig) -> None:
 
 
 def publish() -> str | None:
-    """Write the kept cells for the jobs; returns the folder to `discard` afterwards (None: none kept)."""
+    """Write the kept cells for the jobs; returns the folder `discard` removes (None: none kept)."""
     if not _kept:
         return None
     folder = tempfile.mkdtemp(prefix="vip-cells-")
     path = Path(folder) / "cells.json"
     path.write_text(json.dumps(_kept))
     os.environ[ENV] = str(path)
+    _folder.append(folder)
     return folder
 
 
-def discard(folder: str | None) -> None:
+def discard() -> None:
     """After the sweep: the file is the preflight's, not a record; nothing of it is left."""
-    if folder is not None:
+    for folder in _folder:
         shutil.rmtree(folder, ignore_errors=True)
         if os.environ.get(ENV, "").startswith(folder):
             del os.environ[ENV]
+    _folder.clear()
     _kept.clear()
     _published.cache_clear()
 

@@ -289,7 +289,7 @@ def _wilcoxon_p(diff: np.ndarray) -> tuple[float, str]:
         n_zero, signed = key
         ranks = [r for _, r in signed]
         if diff.size <= PERMUTATION_MAX_N and (n_zero > 0 or len(set(ranks)) < len(ranks)):
-            _WILCOXON_P[key] = _sign_flip_p(n_zero, signed)
+            _WILCOXON_P[key] = _sign_flip_p(signed)
         else:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -315,21 +315,21 @@ def _signed_ranks(diff: np.ndarray) -> tuple:
     return len(diff) - len(nonzero), tuple(sorted(zip(np.sign(nonzero).tolist(), ranks.tolist())))
 
 
-def _sign_flip_p(n_zero: int, signed: tuple) -> float:
+def _sign_flip_p(signed: tuple) -> float:
     """scipy.stats.wilcoxon's two-sided p by its permutation branch, counted exactly: the statistic
     is R+ (the sum of the positive differences' midranks); its null distribution is R+ under all
-    2^n sign flips (a zero stays zero: each subset of the nonzero differences 2^n_zero times);
-    p = min(2·min(P(R+ ≤ observed), P(R+ ≥ observed)), 1). Twice the midranks are integers, so
-    the counts are exact; scipy's relative tolerance (100 ε·R+) is below the 0.5 that separates
-    two values of R+, so it changes no count, and count / 2^n is the float division scipy does."""
+    2^n sign flips, p = min(2·min(P(R+ ≤ observed), P(R+ ≥ observed)), 1). A zero stays zero
+    under a flip, so the zeros multiply every count and the total alike (by a power of two: the
+    float division is the same) and only the k nonzero differences are enumerated. Twice the
+    midranks are integers, so the counts are exact; scipy's relative tolerance (100 ε·R+) is
+    below the 0.5 that separates two values of R+, so it changes no count."""
     twice = np.array([round(2 * r) for _, r in signed], dtype=np.int64)
     observed = int(sum(t for (sign, _), t in zip(signed, twice) if sign > 0))
     k = twice.size
     bits = (np.arange(2 ** k, dtype=np.int64)[:, None] >> np.arange(k, dtype=np.int64)) & 1
     null = bits @ twice  # R+ (doubled) of every subset of the nonzero differences made positive
-    total = 2 ** (k + n_zero)
-    less = int(np.count_nonzero(null <= observed)) * 2 ** n_zero / total
-    greater = int(np.count_nonzero(null >= observed)) * 2 ** n_zero / total
+    less = int(np.count_nonzero(null <= observed)) / 2 ** k
+    greater = int(np.count_nonzero(null >= observed)) / 2 ** k
     return float(min(min(less, greater) * 2, 1.0))
 
 

@@ -37,15 +37,12 @@ def _models():
 
 
 def main(argv: list[str] | None = None) -> None:
-    handoff: list[str | None] = []
-
     def after_preflight() -> None:
         _models().check()
-        handoff.append(composed_cells.publish())  # the jobs' cells, as the preflight composed them
+        composed_cells.publish()  # the jobs' cells, as the preflight composed them
 
     run_app("vip.run", CONF_DIR, "config", _hydra_main, lambda cfg: _models()(cfg), argv,
-            after_preflight=after_preflight, keep=composed_cells.keep,
-            after_run=lambda: composed_cells.discard(handoff[0] if handoff else None))
+            after_preflight=after_preflight, keep=composed_cells.keep, after_run=composed_cells.discard)
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from vip import figures, metrics
 from vip import paper_agreement as pa
 from vip.differences import table3
 from vip.sim.coperf import TrialParams
+from vip.sim.trigger import FOLLOW
 from vip.tables import markdown
 
 RULE_COLUMNS = ("follow", "reaction_delay_s", "ref_frame_rate_hz", "acceptance_prob")
@@ -57,18 +58,14 @@ def with_rules(trials: pd.DataFrame) -> pd.DataFrame:
     return t
 
 
-FOLLOW_ORDER = ("lagged", "onset", "ref")
-
-
 def in_rule_order(trials: pd.DataFrame) -> pd.DataFrame:
     """`trials` (with `with_rules`' columns) ordered by rule, as the experiment lists them — τ = 0,
     lagged, onset by delay, ref by falling frame rate, then the varied acceptances — each rule's
     rows in their own order: the tables' rows and columns then do not depend on which of a
     sweep's jobs finished first."""
-    immediate = trials["rule"].str.startswith("immediate")
+    family = trials["follow"].map({f: i + 1 for i, f in enumerate(FOLLOW)})  # 0: τ = 0, lagged or onset
     key = pd.DataFrame({
-        "family": [0 if i else 1 + FOLLOW_ORDER.index(f) if f in FOLLOW_ORDER else len(FOLLOW_ORDER) + 1
-                   for i, f in zip(immediate, trials["follow"])],
+        "family": family.where(~trials["rule"].str.startswith("immediate"), 0),
         "delay": trials["reaction_delay_s"].astype(float),
         "fps": -trials["ref_frame_rate_hz"].astype(float),
         "p": trials["acceptance_prob"].astype(float),
