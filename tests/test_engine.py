@@ -276,7 +276,9 @@ def test_executed_actions_rebuild_from_the_log_and_the_engine_draws(follow, tau_
 @pytest.mark.parametrize("follow", ["lagged", "onset", "ref"])
 def test_gated_assistants_execute_exactly_what_full_evaluation_executes(follow):
     """Work not done is invisible: every column but assistant_action is identical, and
-    assistant_action is NaN exactly where the assistant was not evaluated."""
+    assistant_action is NaN exactly where the assistant was not evaluated — under lagged on
+    untriggered steps only, under onset and ref also on triggered steps whose suggestion the rule
+    cannot execute (`vip.sim.trigger`, usable)."""
     pilot = lambda: PDPilot(kp=0.25, kd=0.02, delay_s=0.4, noise_sd=0.3)  # noqa: E731  crashes now and then
     assistants = [PDAssistant(), None, PDAssistant(kp=0.6, kd=0.05, sample_rate_hz=200.0)]
     logs = {}
@@ -290,12 +292,17 @@ def test_gated_assistants_execute_exactly_what_full_evaluation_executes(follow):
             if f.name == "assistant_action":
                 seen = ~np.isnan(x)
                 assert np.array_equal(x[seen], y[seen])
-                assert seen[g.triggered].all() or np.isnan(y).all()
+                if follow == "lagged":
+                    assert seen[g.triggered].all() or np.isnan(y).all()
+                elif follow == "onset":  # executes the current suggestion
+                    assert seen[g.actor == 3].all()
             elif isinstance(x, np.ndarray):
                 assert np.array_equal(x, y, equal_nan=True), f.name
     helped = logs["gated"][0]
     assert helped.crash.any() and helped.triggered.any()
     assert np.isnan(helped.assistant_action).mean() > 0.1  # updates skipped
+    skipped = np.isnan(helped.assistant_action[helped.triggered]).mean()
+    assert skipped == 0 if follow == "lagged" else skipped > 0.05  # triggered, but not usable
     assert len(assistants) == 3
 
 

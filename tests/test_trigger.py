@@ -136,3 +136,76 @@ def test_make_follower_names_every_rule():
     assert make_follower("ref", 1, 0.8, 0.005, 10, 60.0, None).pilot_noise is True
     assert make_follower("lagged", 1, 0.8, 0.005, 10, 60.0, None).pilot_noise is False
     assert make_follower("onset", 1, 0.8, 0.005, 10, 60.0, True).pilot_noise is True
+
+
+def _random_run(follower, rng, n_steps, n_trials, tau_s=0.02, crash_p=0.01):
+    """Drive `follower` with random triggers, acceptances, delays and crashes; the assistant's output
+    at step n of trial b is the id b·n_steps + n, so an executed deflection names its suggestion.
+    Returns the usable and triggered masks (trials × steps), the ids executed, and the follower."""
+    ids = np.arange(n_trials * n_steps, dtype=float).reshape(n_trials, n_steps)
+    usable = np.zeros((n_trials, n_steps), dtype=bool)
+    triggered_steps = np.zeros((n_trials, n_steps), dtype=bool)
+    executed = set()
+    trig = np.zeros(n_trials, dtype=bool)
+    for n in range(n_steps):
+        # episodes: runs of triggered steps of random length
+        trig = np.where(rng.uniform(size=n_trials) < 0.1, ~trig, trig)
+        accept_u = rng.uniform(size=n_trials)
+        tau = tau_s * (1 + rng.uniform(-0.2, 0.2, size=n_trials))
+        usable[:, n] = follower.usable(n, trig, accept_u, tau)
+        triggered_steps[:, n] = trig
+        d, actor = follower.execute(n, trig, np.full(n_trials, -1.0), ids, accept_u, np.zeros(n_trials), tau)
+        executed.update(d[actor == ACTOR_ASSISTANT].astype(int).tolist())
+        crashed = np.flatnonzero(rng.uniform(size=n_trials) < crash_p)
+        if crashed.size:
+            follower.end_episode(crashed)
+            trig[crashed] = False
+    return usable, triggered_steps, executed, follower
+
+
+@pytest.mark.parametrize("rate_hz", [200.0, 60.0, 20.0])
+@pytest.mark.parametrize("p", [0.5, 0.8, 1.0])
+def test_ref_usable_suggestions_are_exactly_the_ones_that_can_be_executed(rate_hz, p):
+    """Every executed suggestion was usable when computed (so evaluating only the usable ones
+    executes the same deflections), and every usable one was executed or is still queued at the
+    end (so `usable` skips nothing it could have used: no suggestion is evaluated in vain but
+    those the trial ended before)."""
+    n_steps, n_trials = 1500, 6
+    usable, trig, executed, f = _random_run(RefFollower(n_trials, p, rate_hz, n_steps),
+                                            np.random.default_rng(7), n_steps, n_trials, tau_s=5 / rate_hz)
+    marked = set(np.flatnonzero(usable.ravel()).tolist())
+    assert executed <= marked
+    queued = {int(f.queue[b, k]) for b in range(n_trials) for k in range(f.head[b], f.tail[b])}
+    assert marked - executed <= queued
+    assert len(executed) > 100
+    assert not usable[~trig].any() and usable.sum() < 0.9 * trig.sum()  # fewer than the triggered steps
+
+
+def test_ref_usable_skips_the_drained_part_of_the_queue():
+    """One trial triggered throughout, every step accepted, τ = 4 frames: four pushes (offsets 0–3:
+    only 1 and 3 can be executed), two double pops (not usable), then an empty queue: a_n again."""
+    f = RefFollower(1, 1.0, 200.0, 20)
+    hist = np.arange(20, dtype=float)[None, :]
+    marks, used = [], []
+    for n in range(8):
+        one = np.array([True])
+        marks.append(bool(f.usable(n, one, np.array([0.0]), np.array([0.02]))[0]))
+        d, actor = f.execute(n, one, np.array([0.1]), hist, np.array([0.0]), np.array([0.0]), np.array([0.02]))
+        used.append(float(d[0]) if actor[0] == ACTOR_ASSISTANT else None)
+    assert used[:7] == [None, None, None, None, 1.0, 3.0, 6.0]
+    assert marks[:7] == [False, True, False, True, False, False, True]
+
+
+@pytest.mark.parametrize("follow", ["lagged", "onset"])
+def test_physics_time_rules_mark_every_executed_suggestion_usable(follow):
+    """onset: usable exactly where a_n is executed; lagged: every triggered step (a_n may be
+    executed δ steps later)."""
+    n_steps, n_trials = 1500, 6
+    f = SuggestionFollower(n_trials, 0.8, 0.005, follow)
+    usable, trig, executed, _ = _random_run(f, np.random.default_rng(3), n_steps, n_trials)
+    marked = set(np.flatnonzero(usable.ravel()).tolist())
+    assert executed <= marked and len(executed) > 100
+    if follow == "onset":
+        assert marked == executed and usable.sum() < 0.9 * trig.sum()
+    else:
+        assert np.array_equal(usable, trig)

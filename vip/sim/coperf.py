@@ -24,10 +24,12 @@ Per 5-ms step n, in this order:
 
 Work not done: an assistant's suggestion a_m can only be executed if step m is triggered — under
 lagged a_{n−δ} is used at n only when n − δ ≥ s, the start of the running episode, so step n − δ
-is itself triggered; under onset a_n is used at triggered n; under ref a_n is queued or executed
-only at triggered n. A *pure* assistant (`policy.pure`: its output depends on its window only, no
-generator, no state) is therefore evaluated, with `trial.assistant_evaluate: gated` (default), only
-for the rows triggered at some step of its update interval, on the window of its update step
+is itself triggered; under onset a_n is used only at a triggered n that follows it; under ref only
+if it is pushed at an odd place of the queue or accepted with at most one entry queued (the proofs:
+`vip.sim.trigger`, `usable`). A *pure* assistant (`policy.pure`: its output depends on its window
+only, no generator, no state) is therefore evaluated, with `trial.assistant_evaluate: gated`
+(default), only for the rows whose suggestion is usable at some step of its update interval, on
+the window of its update step
 (which the history still holds; a row that crashes before it was needed is evaluated before the
 reset overwrites its window). Every executed deflection is the one full evaluation gives; the
 log's assistant_action is NaN where the assistant was not evaluated (`always` evaluates all rows).
@@ -298,12 +300,24 @@ class CoPerformance:
             self.alarm = prob > self.gate.threshold  # NaN (not evaluated) compares False
         trig = triggered(self.theta, self.alarm if g is not None else None, self.gate)
         if self.helpers:
-            for u in self.lazy:
-                need = trig[u.rows] & ~u.fresh
-                if need.any():
-                    self._evaluate_held(u, need)
+            if self.lazy and trig.any():
+                usable = self.usable(n, trig)
+                for u in self.lazy:
+                    need = usable[u.rows] & ~u.fresh
+                    if need.any():
+                        self._evaluate_held(u, need)
             self.assist_hist[:, n] = assist_out
         return trig
+
+    def usable(self, n: int, trig: np.ndarray) -> np.ndarray:
+        """Rows whose suggestion a_n their rule can execute, now or later (each follower's `usable`)."""
+        if len(self.rules) == 1:
+            return self.rules[0].follower.usable(n, trig, self.accept_u[:, n], self.tau[:, n])
+        usable = np.zeros(self.n_rows, dtype=bool)
+        for g in self.rules:
+            s = g.sel
+            usable[s] = g.follower.usable(n, trig[s], self.accept_u[s, n], self.tau[s, n])
+        return usable
 
     def follow(self, n: int, trig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Executed deflection (clipped) and actor of step n by the follow rule."""

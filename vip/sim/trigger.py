@@ -24,7 +24,10 @@ at step s; its delay is δ = round(τ_s / dt), drawn once per episode.
 
 **onset** (physics time): as lagged, but an accepted step executes the current suggestion
 a_n + ε_n (the delay applies only at the episode's start: a pilot who reacts to the cue appearing,
-then tracks it). A crash ends the running episode under both rules.
+then tracks it). A crash ends the running episode under both rules. Which suggestions can be
+executed (`usable`): under onset a_n exactly at the steps that follow it (triggered, n − s ≥ δ,
+u_n < p: all known before a_n is computed); under lagged a_n at every triggered step n, because
+whether n + δ still belongs to the episode is not yet known.
 
 **ref**: the reference implementation's state machine, in simulated time. REF measured its
 0.4-s delay on the wall clock of a loop paced at ≤ `ref_frame_rate_hz` frames per second with one
@@ -41,7 +44,14 @@ crashes, as REF keeps them). On a triggered step:
     else (Q empty)              : t_ref = t_n; d_n = a_n + ε_n                        (assistant)
     not triggered               : d_n = pilot_n (+ ε_n with `pilot_noise`)
 
-(τ_n is redrawn every step; the queue drains two entries per accepted step.) `pilot_noise` —
+(τ_n is redrawn every step; the queue drains two entries per accepted step.) Which suggestions
+can be executed (`usable`): a push is made only while reacting and a pop only while not, so Q is
+empty whenever a reacting run starts; from the moment Q was last empty (head = b) every pop but
+the last takes two entries, so the executed entries are exactly those at odd offsets k − b (the
+"next q" of a double pop) and every entry at an even offset is dropped (the head of a double pop,
+or the lone entry of a single pop, after which Q is empty again and b moves). So a_n can be
+executed iff it is pushed at an odd offset, or accepted with |Q| ≤ 1 — both known before a_n is
+computed; an accepted step with |Q| ≥ 2 and an ignored one never execute a_n. `pilot_noise` —
 ε_n also on the pilot's own executed actions, triggered or not, as REF does in assisted cells —
 is on under ref and off under lagged and onset unless `trial.pilot_noise` says otherwise. Solo
 cells never get it (REF flew solo pilots without noise).
@@ -114,6 +124,22 @@ class SuggestionFollower:
         """After a crash/reset the running episode ends (a new one starts when triggered again)."""
         self.prev_triggered[rows] = False
 
+    def _episode(self, n: int, trig: np.ndarray, tau_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Start step and delay (steps) of every trial's episode at step n, a new one where it starts."""
+        new = trig & ~self.prev_triggered
+        if not new.any():
+            return self.start, self.delay
+        return (np.where(new, n, self.start),
+                np.where(new, np.rint(tau_s / self.dt_s).astype(np.int64), self.delay))
+
+    def usable(self, n: int, trig: np.ndarray, accept_u: np.ndarray, tau_s: np.ndarray) -> np.ndarray:
+        """The trials whose suggestion a_n `execute` can use, at n or later (module docstring);
+        called before `execute(n, …)`, which it does not change."""
+        if self.lagged or not trig.any():
+            return trig
+        start, delay = self._episode(n, trig, tau_s)
+        return trig & (n - start >= delay) & (accept_u < self.p)
+
     def execute(
         self,
         n: int,
@@ -129,10 +155,7 @@ class SuggestionFollower:
         if not trig.any():  # the common case: nobody needs help
             self.prev_triggered = trig
             return own, self.pilot_only
-        new = trig & ~self.prev_triggered
-        if new.any():
-            self.start[new] = n
-            self.delay[new] = np.rint(tau_s[new] / self.dt_s).astype(np.int64)
+        self.start, self.delay = self._episode(n, trig, tau_s)
         self.prev_triggered = trig
         follow = trig & (n - self.start >= self.delay) & (accept_u < self.p)
         if not follow.any():
@@ -160,6 +183,7 @@ class RefFollower:
         self.queue = np.zeros((n_trials, max(1, n_steps)))
         self.head = np.zeros(n_trials, dtype=np.int64)
         self.tail = np.zeros(n_trials, dtype=np.int64)
+        self.base = np.zeros(n_trials, dtype=np.int64)  # head when Q was last empty (for `usable`)
         self.t_ref_s = np.zeros(n_trials)
         self.frames = np.zeros(n_trials, dtype=np.int64)  # clock ticks counted so far
         self.history_rows = slice(None) if history_rows is None else np.asarray(history_rows)
@@ -172,6 +196,17 @@ class RefFollower:
     def clock_s(self) -> np.ndarray:
         """Virtual wall time of the current step (s), per trial."""
         return self.frames * self.frame_s
+
+    def usable(self, n: int, trig: np.ndarray, accept_u: np.ndarray, tau_s: np.ndarray) -> np.ndarray:
+        """The trials whose suggestion a_n `execute` can use, at n or later (module docstring: pushed
+        at an odd offset from where Q was last empty, or accepted with |Q| ≤ 1); called before
+        `execute(n, …)` on the virtual clock, which it does not change."""
+        if not trig.any():
+            return trig
+        reacting = trig & (self.clock_s() - self.t_ref_s < tau_s)
+        length = self.tail - self.head
+        offset = np.where(length == 0, 0, self.tail - self.base)
+        return (reacting & (offset % 2 == 1)) | (trig & ~reacting & (accept_u < self.p) & (length <= 1))
 
     def execute(
         self,
@@ -196,6 +231,8 @@ class RefFollower:
         reacting = trig & (t - self.t_ref_s < tau_s)
         if reacting.any():
             r = np.flatnonzero(reacting)
+            emptied = r[self.tail[r] == self.head[r]]
+            self.base[emptied] = self.tail[emptied]
             self.queue[r, self.tail[r]] = a[r]
             self.tail[r] += 1
         accept = trig & ~reacting & (accept_u < self.p)
