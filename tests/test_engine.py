@@ -273,36 +273,38 @@ def test_executed_actions_rebuild_from_the_log_and_the_engine_draws(follow, tau_
     assert (log.actor == 3).any() and (log.actor == 1).any()
 
 
+@pytest.mark.parametrize("mode", ["gated", "usable"])
 @pytest.mark.parametrize("follow", ["lagged", "onset", "ref"])
-def test_gated_assistants_execute_exactly_what_full_evaluation_executes(follow):
+def test_lazy_assistants_execute_exactly_what_full_evaluation_executes(follow, mode):
     """Work not done is invisible: every column but assistant_action is identical, and
-    assistant_action is NaN exactly where the assistant was not evaluated — under lagged on
-    untriggered steps only, under onset and ref also on triggered steps whose suggestion the rule
-    cannot execute (`vip.sim.trigger`, usable)."""
+    assistant_action is NaN exactly where the assistant was not evaluated — under gated (and
+    under usable with lagged) on untriggered steps only, under usable with onset and ref also on
+    triggered steps whose suggestion the rule cannot execute (`vip.sim.trigger`, usable)."""
     pilot = lambda: PDPilot(kp=0.25, kd=0.02, delay_s=0.4, noise_sd=0.3)  # noqa: E731  crashes now and then
     assistants = [PDAssistant(), None, PDAssistant(kp=0.6, kd=0.05, sample_rate_hz=200.0)]
     logs = {}
-    for mode in ("gated", "always"):
-        trial = TrialParams(n_trials=3, duration_s=8, seed=2, follow=follow, assistant_evaluate=mode)
-        logs[mode] = simulate_cells(P, trial, pilot(), [PDAssistant(), None, PDAssistant(kp=0.6, kd=0.05,
-                                                                                        sample_rate_hz=200.0)])
-    for g, a in zip(logs["gated"], logs["always"]):
+    for m in (mode, "always"):
+        trial = TrialParams(n_trials=3, duration_s=8, seed=2, follow=follow, assistant_evaluate=m)
+        logs[m] = simulate_cells(P, trial, pilot(), [PDAssistant(), None, PDAssistant(kp=0.6, kd=0.05,
+                                                                                     sample_rate_hz=200.0)])
+    strict = mode == "usable" and follow != "lagged"
+    for g, a in zip(logs[mode], logs["always"]):
         for f in dataclasses.fields(TrialLog):
             x, y = getattr(g, f.name), getattr(a, f.name)
             if f.name == "assistant_action":
                 seen = ~np.isnan(x)
                 assert np.array_equal(x[seen], y[seen])
-                if follow == "lagged":
+                if not strict:
                     assert seen[g.triggered].all() or np.isnan(y).all()
                 elif follow == "onset":  # executes the current suggestion
                     assert seen[g.actor == 3].all()
             elif isinstance(x, np.ndarray):
                 assert np.array_equal(x, y, equal_nan=True), f.name
-    helped = logs["gated"][0]
+    helped = logs[mode][0]
     assert helped.crash.any() and helped.triggered.any()
     assert np.isnan(helped.assistant_action).mean() > 0.1  # updates skipped
     skipped = np.isnan(helped.assistant_action[helped.triggered]).mean()
-    assert skipped == 0 if follow == "lagged" else skipped > 0.05  # triggered, but not usable
+    assert skipped > 0.05 if strict else skipped == 0  # triggered, but not usable
     assert len(assistants) == 3
 
 
@@ -318,12 +320,12 @@ class CountingPD(PDAssistant):
 
 def test_gated_assistant_is_called_on_fewer_rows_and_impure_ones_always():
     counts = {}
-    for mode in ("gated", "always"):
+    for mode in ("usable", "gated", "always"):
         a = CountingPD()
         simulate(P, TrialParams(n_trials=4, duration_s=5, seed=0, assistant_evaluate=mode), PDPilot(), a)
         counts[mode] = a.rows_evaluated
     assert counts["always"] == 4 * 250  # 50 Hz × 5 s × 4 trials
-    assert 0 < counts["gated"] < counts["always"]
+    assert 0 < counts["usable"] < counts["gated"] < counts["always"]
     impure = CountingPD()
     impure.pure = False
     simulate(P, TrialParams(n_trials=4, duration_s=5, seed=0), PDPilot(), impure)

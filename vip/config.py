@@ -24,6 +24,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from vip.policies.inference import ARCHITECTURES, PER_NETWORK, RUNTIMES, Inference
+from vip.sim.coperf import ASSISTANT_EVALUATE
 from vip.sim.engine import TrialParams
 from vip.sim.physics import PhysicsParams
 from vip.sim.trigger import FOLLOW, GateParams
@@ -110,8 +111,8 @@ def trial_params(section: Mapping, prefix: str = "trial") -> TrialParams:
     _check(t.execution_noise >= 0, f"{prefix}.execution_noise", t.execution_noise, "a half-width ≥ 0")
     _check(t.follow in FOLLOW, f"{prefix}.follow", t.follow, f"one of {', '.join(FOLLOW)}")
     _check(t.ref_frame_rate_hz > 0, f"{prefix}.ref_frame_rate_hz", t.ref_frame_rate_hz, "a frame rate > 0 frames/s")
-    _check(t.assistant_evaluate in ("gated", "always"), f"{prefix}.assistant_evaluate", t.assistant_evaluate,
-           "'gated' or 'always'")
+    _check(t.assistant_evaluate in ASSISTANT_EVALUATE, f"{prefix}.assistant_evaluate", t.assistant_evaluate,
+           f"one of {', '.join(ASSISTANT_EVALUATE)}")
     _check(t.pilot_noise is None or isinstance(t.pilot_noise, bool), f"{prefix}.pilot_noise", t.pilot_noise,
            "null (on under follow=ref, off otherwise), true or false")
     return t

@@ -15,4 +15,6 @@ ref_frame_rate_hz: 60.0        # follow=ref: frames per second of REF's loop (it
 pilot_noise: null              # execution noise on the pilot's own actions in assisted cells
                                # (null: on under follow=ref, as REF does; off under lagged and onset)
 assistant_evaluate: gated      # gated: a pure assistant (a network's mean, RL, PD) is evaluated only where its
-                               # suggestion can be executed (NaN in the log elsewhere); always: every update
+                               # suggestion can be executed (triggered steps; NaN in the log elsewhere);
+                               # usable: only where the rule can execute it (onset, ref: fewer rows; same
+                               # deflections, torch's last bits move); always: every update

@@ -24,15 +24,19 @@ Per 5-ms step n, in this order:
 
 Work not done: an assistant's suggestion a_m can only be executed if step m is triggered — under
 lagged a_{n−δ} is used at n only when n − δ ≥ s, the start of the running episode, so step n − δ
-is itself triggered; under onset a_n is used only at a triggered n that follows it; under ref only
-if it is pushed at an odd place of the queue or accepted with at most one entry queued (the proofs:
-`vip.sim.trigger`, `usable`). A *pure* assistant (`policy.pure`: its output depends on its window
-only, no generator, no state) is therefore evaluated, with `trial.assistant_evaluate: gated`
-(default), only for the rows whose suggestion is usable at some step of its update interval, on
-the window of its update step
+is itself triggered; under onset a_n is used at triggered n; under ref a_n is queued or executed
+only at triggered n. A *pure* assistant (`policy.pure`: its output depends on its window only, no
+generator, no state) is therefore evaluated, with `trial.assistant_evaluate: gated` (default), only
+for the rows triggered at some step of its update interval, on the window of its update step
 (which the history still holds; a row that crashes before it was needed is evaluated before the
-reset overwrites its window). Every executed deflection is the one full evaluation gives; the
-log's assistant_action is NaN where the assistant was not evaluated (`always` evaluates all rows).
+reset overwrites its window). `usable` narrows this to the rows whose suggestion the rule can
+execute: under onset only at a triggered n that follows it, under ref only if a_n is pushed at an
+odd place of the queue or accepted with at most one entry queued (proofs: `vip.sim.trigger`,
+`usable`; under lagged it is `gated`), and it evaluates, with the rows that need the output now,
+those likely to need it later in the interval (`soon`), so the calls stay as few as under gated.
+It is opt-in because it changes which rows share a network call, and with it torch's last bits.
+Every executed deflection is the one full evaluation gives; the log's assistant_action is NaN
+where the assistant was not evaluated (`always` evaluates all rows).
 """
 from __future__ import annotations
 
@@ -63,7 +67,7 @@ class TrialParams:
     follow: str = "ref"  # how the pilot executes suggestions: see vip.sim.trigger
     ref_frame_rate_hz: float = 60.0  # follow=ref: REF's frame clock (one physics step per frame)
     pilot_noise: bool | None = None  # noise on the pilot's own actions in assisted cells; None: on under ref
-    assistant_evaluate: str = "gated"  # "gated": a pure assistant only where its suggestion can be used; "always"
+    assistant_evaluate: str = "gated"  # ASSISTANT_EVALUATE: gated (triggered rows), usable (stricter), always
 
 
 @dataclass(frozen=True)
@@ -108,6 +112,8 @@ def engine_draws(p: physics.PhysicsParams, trial: TrialParams, engines: Sequence
     return theta0, reset_pool, accept_u, noise, tau
 
 
+ASSISTANT_EVALUATE = ("gated", "usable", "always")  # the allowed values of trial.assistant_evaluate
+LAZY = ASSISTANT_EVALUATE[:2]  # the modes that skip a pure assistant where its output cannot be used
 SHARED_TRIAL_FIELDS = ("n_trials", "duration_s", "seed", "first_trial", "assistant_evaluate")  # one per call
 
 
@@ -210,8 +216,9 @@ class CoPerformance:
         self.pilots = Served.of("pilot", list(pilots), B, p.dt_s)
         self.helpers = Served.of("assistant", list(assistants), B, p.dt_s)
         for u in self.helpers:
-            u.lazy = trial.assistant_evaluate == "gated" and bool(getattr(u.policy, "pure", False))
+            u.lazy = trial.assistant_evaluate in LAZY and bool(getattr(u.policy, "pure", False))
         self.lazy = [u for u in self.helpers if u.lazy]
+        self.strict = trial.assistant_evaluate == "usable"  # the rules' `usable`, not only triggered
         self.served = self.pilots + self.helpers
         self.gate_user = None
         if crash_gate is not None:
@@ -301,10 +308,15 @@ class CoPerformance:
         trig = triggered(self.theta, self.alarm if g is not None else None, self.gate)
         if self.helpers:
             if self.lazy and trig.any():
-                usable = self.usable(n, trig)
+                usable, soon = (self.usable(n, trig) if self.strict else trig), {}
                 for u in self.lazy:
                     need = usable[u.rows] & ~u.fresh
                     if need.any():
+                        left = u.schedule.every - (n - u.updated_at)  # steps left in this update interval
+                        if self.strict and left > 1:  # one call for the rows that will probably need it later
+                            if left not in soon:
+                                soon[left] = self.soon(n, trig, left)
+                            need |= soon[left][u.rows] & ~u.fresh
                         self._evaluate_held(u, need)
             self.assist_hist[:, n] = assist_out
         return trig
@@ -318,6 +330,15 @@ class CoPerformance:
             s = g.sel
             usable[s] = g.follower.usable(n, trig[s], self.accept_u[s, n], self.tau[s, n])
         return usable
+
+    def soon(self, n: int, trig: np.ndarray, steps: int) -> np.ndarray:
+        """Rows whose suggestion may become usable within `steps` steps (each follower's `soon`)."""
+        if len(self.rules) == 1:
+            return self.rules[0].follower.soon(n, trig, self.tau[:, n], steps)
+        soon = np.zeros(self.n_rows, dtype=bool)
+        for g in self.rules:
+            soon[g.sel] = g.follower.soon(n, trig[g.sel], self.tau[g.sel, n], steps)
+        return soon
 
     def follow(self, n: int, trig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Executed deflection (clipped) and actor of step n by the follow rule."""

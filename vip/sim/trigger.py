@@ -140,6 +140,14 @@ class SuggestionFollower:
         start, delay = self._episode(n, trig, tau_s)
         return trig & (n - start >= delay) & (accept_u < self.p)
 
+    def soon(self, n: int, trig: np.ndarray, tau_s: np.ndarray, steps: int) -> np.ndarray:
+        """Triggered trials whose suggestion may become usable within `steps` steps from n if they
+        stay triggered (a batching hint: evaluating them with the usable ones saves calls)."""
+        if self.lagged:
+            return trig
+        start, delay = self._episode(n, trig, tau_s)
+        return trig & (n + steps - 1 - start >= delay)
+
     def execute(
         self,
         n: int,
@@ -207,6 +215,13 @@ class RefFollower:
         length = self.tail - self.head
         offset = np.where(length == 0, 0, self.tail - self.base)
         return (reacting & (offset % 2 == 1)) | (trig & ~reacting & (accept_u < self.p) & (length <= 1))
+
+    def soon(self, n: int, trig: np.ndarray, tau_s: np.ndarray, steps: int) -> np.ndarray:
+        """Triggered trials whose suggestion may become usable within `steps` steps from n if they
+        stay triggered (a batching hint, as SuggestionFollower.soon): those still reacting (one of
+        two consecutive pushes is at an odd offset) and those whose queue drains to one entry by then."""
+        reacting = self.clock_s() - self.t_ref_s < tau_s
+        return trig & (reacting | (self.tail - self.head <= 2 * steps - 1))
 
     def execute(
         self,
