@@ -25,7 +25,7 @@ def cell_runs(tmp_path):
     ("trial.acceptance_prob=1.5", "trial.acceptance_prob=1.5 is invalid: expected a probability in [0, 1]"),
     ("trial.reaction_delay_s=-1", "trial.reaction_delay_s=-1.0 is invalid: expected a delay ≥ 0 s"),
     ("trial.follow=late", "trial.follow='late' is invalid: expected one of lagged, onset, ref"),
-    ("trial.assistant_evaluate=some", "trial.assistant_evaluate='some' is invalid: expected one of gated, usable, always"),
+    ("trial.assistant_evaluate=some", "trial.assistant_evaluate='some' is invalid: expected one of usable, gated, always"),
     ("trial.acceptanc_prob=0.8", "trial.acceptanc_prob is not a known key"),
     ("assistant=nonexistent", "Could not find 'assistant/nonexistent'"),
     ("physics.k_gravity=1", "physics.k_gravity is not a known key"),

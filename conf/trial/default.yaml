@@ -14,7 +14,7 @@ follow: ref                    # ref: REF's queue state machine on a virtual fra
 ref_frame_rate_hz: 60.0        # follow=ref: frames per second of REF's loop (its cap), one 5-ms step each
 pilot_noise: null              # execution noise on the pilot's own actions in assisted cells
                                # (null: on under follow=ref, as REF does; off under lagged and onset)
-assistant_evaluate: gated      # gated: a pure assistant (a network's mean, RL, PD) is evaluated only where its
-                               # suggestion can be executed (triggered steps; NaN in the log elsewhere);
-                               # usable: only where the rule can execute it (onset, ref: fewer rows; same
-                               # deflections, torch's last bits move); always: every update
+assistant_evaluate: usable     # usable: a pure assistant (a network's mean, RL, PD) is evaluated only where the
+                               # rule can execute its suggestion (NaN in the log elsewhere); gated: on every
+                               # triggered step (more rows under onset and ref; the same under lagged);
+                               # always: every update. The executed deflections are the same in all three.

@@ -24,19 +24,18 @@ Per 5-ms step n, in this order:
 
 Work not done: an assistant's suggestion a_m can only be executed if step m is triggered — under
 lagged a_{n−δ} is used at n only when n − δ ≥ s, the start of the running episode, so step n − δ
-is itself triggered; under onset a_n is used at triggered n; under ref a_n is queued or executed
-only at triggered n. A *pure* assistant (`policy.pure`: its output depends on its window only, no
-generator, no state) is therefore evaluated, with `trial.assistant_evaluate: gated` (default), only
-for the rows triggered at some step of its update interval, on the window of its update step
-(which the history still holds; a row that crashes before it was needed is evaluated before the
-reset overwrites its window). `usable` narrows this to the rows whose suggestion the rule can
-execute: under onset only at a triggered n that follows it, under ref only if a_n is pushed at an
-odd place of the queue or accepted with at most one entry queued (proofs: `vip.sim.trigger`,
-`usable`; under lagged it is `gated`), and it evaluates, with the rows that need the output now,
-those likely to need it later in the interval (`soon`), so the calls stay as few as under gated.
-It is opt-in because it changes which rows share a network call, and with it torch's last bits.
-Every executed deflection is the one full evaluation gives; the log's assistant_action is NaN
-where the assistant was not evaluated (`always` evaluates all rows).
+is itself triggered; under onset a_n is used only at a triggered n that follows it (n − s ≥ δ,
+accepted); under ref only if it is pushed at an odd place of the queue or accepted with at most
+one entry queued (proofs: `vip.sim.trigger`, `usable`). A *pure* assistant (`policy.pure`: its
+output depends on its window only, no generator, no state) is therefore evaluated, with
+`trial.assistant_evaluate: usable` (default), only for the rows whose suggestion is usable at some
+step of its update interval, on the window of its update step (which the history still holds; a
+row that crashes before it was needed is evaluated before the reset overwrites its window). With
+the rows that need the output now it evaluates those likely to need it later in the interval
+(the rules' `soon`), so that the calls stay as few as when every triggered row is evaluated
+(`gated`, the rule before; identical under lagged). Every executed deflection is the one full
+evaluation gives; the log's assistant_action is NaN where the assistant was not evaluated
+(`always` evaluates all rows).
 """
 from __future__ import annotations
 
@@ -67,7 +66,7 @@ class TrialParams:
     follow: str = "ref"  # how the pilot executes suggestions: see vip.sim.trigger
     ref_frame_rate_hz: float = 60.0  # follow=ref: REF's frame clock (one physics step per frame)
     pilot_noise: bool | None = None  # noise on the pilot's own actions in assisted cells; None: on under ref
-    assistant_evaluate: str = "gated"  # ASSISTANT_EVALUATE: gated (triggered rows), usable (stricter), always
+    assistant_evaluate: str = "usable"  # ASSISTANT_EVALUATE: usable, gated (every triggered row), always
 
 
 @dataclass(frozen=True)
@@ -112,7 +111,7 @@ def engine_draws(p: physics.PhysicsParams, trial: TrialParams, engines: Sequence
     return theta0, reset_pool, accept_u, noise, tau
 
 
-ASSISTANT_EVALUATE = ("gated", "usable", "always")  # the allowed values of trial.assistant_evaluate
+ASSISTANT_EVALUATE = ("usable", "gated", "always")  # the allowed values of trial.assistant_evaluate
 LAZY = ASSISTANT_EVALUATE[:2]  # the modes that skip a pure assistant where its output cannot be used
 SHARED_TRIAL_FIELDS = ("n_trials", "duration_s", "seed", "first_trial", "assistant_evaluate")  # one per call
 
