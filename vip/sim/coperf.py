@@ -34,8 +34,9 @@ row that crashes before it was needed is evaluated before the reset overwrites i
 the rows that need the output now it evaluates those likely to need it later in the interval
 (the rules' `soon`), so that the calls stay as few as when every triggered row is evaluated
 (`gated`, the rule before; identical under lagged). Every executed deflection is the one full
-evaluation gives; the log's assistant_action is NaN where the assistant was not evaluated
-(`always` evaluates all rows).
+evaluation gives; the log's assistant_action is NaN where the assistant was not evaluated (under
+`usable`: where its output was not needed yet, so that a cell's log is the one it gets alone;
+`always` evaluates all rows).
 """
 from __future__ import annotations
 
@@ -149,6 +150,7 @@ class Served:
         self.updated_at = 0  # step of the last update
         self.lazy = False  # assistants: evaluated only on the rows that need the output
         self.fresh = np.zeros(rows.size, dtype=bool)  # lazy: rows evaluated since the last update
+        self.claimed = np.zeros(rows.size, dtype=bool)  # usable: rows whose output was needed since then
         self.seconds, self.calls, self.rows_evaluated = 0.0, 0, 0  # profiling (the engine's `stats`)
         self.schedule = Schedule(policy, dt_s)
         contiguous = rows.size and rows[-1] - rows[0] + 1 == rows.size
@@ -289,6 +291,7 @@ class CoPerformance:
                 u.updated_at = n
                 if u.lazy:  # evaluated below, on the rows whose suggestion can be used
                     u.fresh[:] = False
+                    u.claimed[:] = False
                     assist_out[u.sel] = np.nan
                 else:
                     assist_out[u.sel] = physics.clip_unit(u.act(self.window(u.schedule, n, u.sel), u.rows))
@@ -309,7 +312,10 @@ class CoPerformance:
             if self.lazy and trig.any():
                 usable, soon = (self.usable(n, trig) if self.strict else trig), {}
                 for u in self.lazy:
-                    need = usable[u.rows] & ~u.fresh
+                    now = usable[u.rows]
+                    need = now & ~u.fresh
+                    if self.strict:
+                        u.claimed |= now
                     if need.any():
                         left = u.schedule.every - (n - u.updated_at)  # steps left in this update interval
                         if self.strict and left > 1:  # one call for the rows that will probably need it later
@@ -367,7 +373,7 @@ class CoPerformance:
         theta, omega = self.theta, self.omega
         destab = physics.is_destabilizing(theta, omega, d)
         self.log.record(n, theta, omega, d, actor, self.pilot_out if pilot is None else pilot,
-                        self.assist_out if assistant is None else assistant, destab, self.prob, trig)
+                        self._logged_suggestions() if assistant is None else assistant, destab, self.prob, trig)
         theta, omega, crashed = physics.step(self.p, theta, omega, d)
         buf, k = self.buf, self.pad + n + 1
         buf[:, k, THETA] = theta
@@ -378,6 +384,17 @@ class CoPerformance:
         if crashed.any():
             self._crash(n, crashed)
         return crashed
+
+    def _logged_suggestions(self) -> np.ndarray:
+        """The assistants' outputs as logged: under `usable`, NaN on rows evaluated only because
+        they shared a call (`soon`) and not needed yet, so that a cell's log does not depend on the
+        cells simulated with it."""
+        if not self.strict:
+            return self.assist_out
+        out = self.assist_out.copy()
+        for u in self.lazy:
+            out[u.rows[~u.claimed]] = np.nan
+        return out
 
     def _crash(self, n: int, crashed: np.ndarray) -> None:
         c = np.flatnonzero(crashed)
