@@ -1,7 +1,9 @@
 """Grid benchmark: wall time of a whole sweep at 3 and at 30 trials per cell.
 
 Runs `python -m vip.run -m experiment=<experiment> trial.n_trials=N` into a fresh MLflow store
-in a scratch directory (the registered models are read from the project's store through
+in a scratch directory, created before the clock starts (as `make grid`'s store exists since
+training: creating a store's schema takes ~3 s, which no grid pays) (the registered models are
+read from the project's store through
 `tracking.registry_uri`, so train them first: make models pilots), then prints the sweep's wall
 time, the per-cell wall, and the share of time spent outside the simulation (process start-up,
 composing configs, model loading, logging): 1 − Σ simulate / (workers × wall), the networks'
@@ -41,6 +43,8 @@ def sweep(experiment: str, n_trials: int, workers: int, extra: list[str]) -> dic
                 f"tracking.artifact_root={tmp}/mlartifacts", f"hydra.sweep.dir={tmp}/multirun", *extra]
         env = {**os.environ, "VIP_REGISTRY_URI": os.environ.get(
             "VIP_REGISTRY_URI", f"sqlite:///{ROOT}/outputs/mlflow.db")}
+        mlflow.set_tracking_uri(store)
+        mlflow.search_experiments()  # creates the store's schema, outside the timed sweep
         t = time.perf_counter()
         r = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True)
         wall = time.perf_counter() - t

@@ -4,7 +4,7 @@ Simulated time only: one iteration is one physics step of dt_s (5 ms); a 30-s tr
 steps; the loop never reads a clock. Every policy is called once per update for the whole batch,
 at its own `sample_rate_hz`, and its output is held in between. Each step is the co-performance
 kernel's (`vip.sim.coperf.CoPerformance.step`), in its order: policies due (pilots, assistants —
-a pure one only where its suggestion can be used, `trial.assistant_evaluate: gated` — and the
+a pure one only where its suggestion can be used, `trial.assistant_evaluate: usable` — and the
 crash predictor, gated as `CrashGate.evaluate` says) → triggered (`vip.sim.trigger`) → the follow
 rule → clip → destabilizing flag → `TrialLog.record` → physics step → history append → on a
 crash: log, reset, end of the suggestion episode, policies' `on_crash`, history reset. The real-time
