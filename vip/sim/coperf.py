@@ -328,22 +328,20 @@ class CoPerformance:
 
     def usable(self, n: int, trig: np.ndarray) -> np.ndarray:
         """Rows whose suggestion a_n their rule can execute, now or later (each follower's `usable`)."""
-        if len(self.rules) == 1:
-            return self.rules[0].follower.usable(n, trig, self.accept_u[:, n], self.tau[:, n])
-        usable = np.zeros(self.n_rows, dtype=bool)
-        for g in self.rules:
-            s = g.sel
-            usable[s] = g.follower.usable(n, trig[s], self.accept_u[s, n], self.tau[s, n])
-        return usable
+        return self._by_rule(lambda f, s: f.usable(n, trig[s], self.accept_u[s, n], self.tau[s, n]))
 
     def soon(self, n: int, trig: np.ndarray, steps: int) -> np.ndarray:
         """Rows whose suggestion may become usable within `steps` steps (each follower's `soon`)."""
+        return self._by_rule(lambda f, s: f.soon(n, trig[s], self.tau[s, n], steps))
+
+    def _by_rule(self, ask) -> np.ndarray:
+        """A row mask put together from `ask(follower, its rows)` of each rule."""
         if len(self.rules) == 1:
-            return self.rules[0].follower.soon(n, trig, self.tau[:, n], steps)
-        soon = np.zeros(self.n_rows, dtype=bool)
+            return ask(self.rules[0].follower, slice(None))
+        out = np.zeros(self.n_rows, dtype=bool)
         for g in self.rules:
-            soon[g.sel] = g.follower.soon(n, trig[g.sel], self.tau[g.sel, n], steps)
-        return soon
+            out[g.sel] = ask(g.follower, g.sel)
+        return out
 
     def follow(self, n: int, trig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Executed deflection (clipped) and actor of step n by the follow rule."""
