@@ -45,13 +45,13 @@ crashes, as REF keeps them). On a triggered step:
     not triggered               : d_n = pilot_n (+ ε_n with `pilot_noise`)
 
 (τ_n is redrawn every step; the queue drains two entries per accepted step.) Which suggestions
-can be executed (`usable`): a push is made only while reacting and a pop only while not, so Q is
-empty whenever a reacting run starts; from the moment Q was last empty (head = b) every pop but
-the last takes two entries, so the executed entries are exactly those at odd offsets k − b (the
-"next q" of a double pop) and every entry at an even offset is dropped (the head of a double pop,
-or the lone entry of a single pop, after which Q is empty again and b moves). So a_n can be
-executed iff it is pushed at an odd offset, or accepted with |Q| ≤ 1 — both known before a_n is
-computed; an accepted step with |Q| ≥ 2 and an ignored one never execute a_n. `pilot_noise` —
+can be executed (`usable`): pushes and pops may interleave (τ_n is redrawn every step), but a pop
+removes two entries unless only one is left, after which Q is empty. So counted from the moment
+Q was last empty (head = b), every pop removes the entries at offsets 2j and 2j + 1 and executes
+the odd one, and an entry alone at the head (an even offset) is dropped: the executed entries are
+exactly those pushed at odd offsets k − b. So a_n can be executed iff it is pushed at an odd
+offset, or accepted with |Q| ≤ 1 — both known before a_n is computed; an accepted step with
+|Q| ≥ 2 and an ignored one never execute a_n. `pilot_noise` —
 ε_n also on the pilot's own executed actions, triggered or not, as REF does in assisted cells —
 is on under ref and off under lagged and onset unless `trial.pilot_noise` says otherwise. Solo
 cells never get it (REF flew solo pilots without noise).
