@@ -28,6 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import vip.tracking  # noqa: F401  (quiets the store's schema-creation chatter)
 from vip.policies.inference import RUNTIMES
 
 ROOT = Path(__file__).resolve().parent.parent
