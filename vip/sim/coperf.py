@@ -389,9 +389,13 @@ class CoPerformance:
         cells simulated with it."""
         if not self.strict:
             return self.assist_out
-        out = self.assist_out.copy()
+        out = self.assist_out
         for u in self.lazy:
-            out[u.rows[~u.claimed]] = np.nan
+            early = u.fresh & ~u.claimed  # the rows not evaluated are NaN already
+            if early.any():
+                if out is self.assist_out:
+                    out = out.copy()
+                out[u.rows[early]] = np.nan
         return out
 
     def _crash(self, n: int, crashed: np.ndarray) -> None:
