@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import mlflow
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -69,6 +70,19 @@ def test_sweep_six_cells_two_workers_then_one_worker_identical(tmp_path):
         pd.testing.assert_frame_equal(frames[0], frames[1])
 
 
+@pytest.mark.parametrize("order", [("none", "pd"), ("pd", "none")])
+def test_single_runs_get_their_differences_in_either_order(tmp_path, order):
+    """Outside a sweep (no sweep end to fill gaps): an assisted run logged after its solo baseline
+    gets its differences as it is logged; one logged before gets them from the solo's run."""
+    for assistant in order:
+        r = vip_run(tmp_path, "pilot=pd", f"assistant={assistant}", "trial.duration_s=3", "trial.n_trials=2")
+        assert r.returncode == 0, r.stderr[-2000:]
+    _, cells = cell_runs(tmp_path)
+    solo = cells[cells["tags.vip.assistant"] == "none"]["run_id"].item()
+    helped = cells[cells["tags.vip.assistant"] == "pd"].iloc[0]
+    assert helped["tags.vip.diffs_solo_run"] == solo and np.isfinite(helped["metrics.diff_crashes"])
+
+
 def test_failing_cell_is_recorded_failed_and_the_sweep_goes_on(tmp_path):
     r = vip_run(tmp_path, "-m", "pilot.kp=0.6,not-a-number", "trial.duration_s=1", "trial.n_trials=1")
     assert r.returncode == 1
@@ -102,6 +116,16 @@ def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skip
     solo = cells[cells["tags.vip.assistant"] == "none"].set_index("tags.vip.pilot")["run_id"]
     assert (assisted["tags.vip.diffs_solo_run"].to_numpy() == solo[assisted["tags.vip.pilot"]].to_numpy()).all()
     assert assisted["metrics.diff_crashes"].notna().all()
+    # logged with the cell, from the frames in memory: exactly what `fill_differences` computes
+    # from the stored per-trial files
+    from vip.baseline import difference_metrics, read_per_trial
+
+    client = mlflow.MlflowClient()
+    for _, row in assisted.iterrows():
+        stored = difference_metrics(read_per_trial(client, row["run_id"], row["artifact_uri"]),
+                                    read_per_trial(client, row["tags.vip.diffs_solo_run"]))
+        logged = client.get_run(row["run_id"]).data.metrics
+        assert stored and all(logged[k] == v or (np.isnan(v) and np.isnan(logged[k])) for k, v in stored.items())
 
     # a rerun skips every cell, also as one group of both pilots (same cells, same resume keys)
     r = vip_run(tmp_path, "-m", "pilots=[pd,human_good]", *GROUP[1:], "assistants=[none,pd]")

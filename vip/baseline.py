@@ -2,8 +2,10 @@
 
 Every cell run carries `vip.baseline_key` = hash(physics, trial, pilot): the cells that share it
 fly the same pilot on the same paired trials, and the one with `assistant=none` is their solo
-baseline. Each job fills in the differences after logging its cells (a cell group once, after
-all of its cells), so whichever of a baseline and its assisted cells finishes last completes
+baseline. An assisted cell whose solo baseline is FINISHED when the cell is logged (simulated in
+the same cell group, or by an earlier job) gets its differences in the same write as its own
+metrics (vip.cells); the others are filled in after the job's cells are logged
+(`fill_differences`), so whichever of a baseline and its assisted cells finishes last completes
 them, and the sweep's end fills any gap; MLflow's compare view shows Table-3 numbers directly:
 `diff_<metric>` (assisted − solo of the cell aggregates: crashes summed over trials, the rest
 averaged) and `diff_p_<metric>` (paired two-tailed t-test over trials).
@@ -24,6 +26,8 @@ from mlflow.tracking import MlflowClient
 
 from vip import metrics
 from vip.mlflow_names import Artifact, Tag, where
+
+SOLO = "none"  # the assistant of a solo baseline cell
 
 
 def read_per_trial(client: MlflowClient, run_id: str, artifact_uri: str | None = None) -> pd.DataFrame:
@@ -53,6 +57,19 @@ def difference_metrics(assisted: pd.DataFrame, solo: pd.DataFrame) -> dict[str, 
     return out
 
 
+def finished_solo(experiment_id: str, baseline_key: str) -> tuple[str, pd.DataFrame] | None:
+    """(run id, per-trial metrics) of the newest FINISHED solo run of a baseline, or None: what
+    `fill_differences` computes against, for a job that logs assisted cells of it."""
+    client = MlflowClient()
+    runs = client.search_runs(
+        [experiment_id], filter_string=f"{where(Tag.BASELINE_KEY, baseline_key)} and {where(Tag.ASSISTANT, SOLO)} "
+                                       "and attributes.status = 'FINISHED'",
+        order_by=["attributes.start_time DESC"], max_results=1)
+    if not runs:
+        return None
+    return runs[0].info.run_id, read_per_trial(client, runs[0].info.run_id, runs[0].info.artifact_uri)
+
+
 def fill_differences(experiment_id: str, baseline_key: str) -> int:
     """Log differences onto every FINISHED assisted run of this baseline that lacks them.
 
@@ -62,11 +79,11 @@ def fill_differences(experiment_id: str, baseline_key: str) -> int:
         [experiment_id],
         filter_string=f"{where(Tag.BASELINE_KEY, baseline_key)} and attributes.status = 'FINISHED'",
         order_by=["attributes.start_time DESC"], max_results=10000)
-    solo = next((r for r in runs if r.data.tags.get(Tag.ASSISTANT) == "none"), None)
+    solo = next((r for r in runs if r.data.tags.get(Tag.ASSISTANT) == SOLO), None)
     if solo is None:
         return 0
     solo_id = solo.info.run_id
-    todo = [r for r in runs if r.data.tags.get(Tag.ASSISTANT) != "none"
+    todo = [r for r in runs if r.data.tags.get(Tag.ASSISTANT) != SOLO
             and r.data.tags.get(Tag.DIFFS_SOLO_RUN) != solo_id]
     if not todo:
         return 0

@@ -25,7 +25,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from vip import composed_cells, metrics, registry, tracking
-from vip.baseline import fill_differences
+from vip.baseline import SOLO, difference_metrics, fill_differences, finished_solo
 from vip.cli import fail
 from vip.config import (CONF_DIR, RunConfig, build_policy, cell_overrides, group_choices, group_members,
                         to_container, validate)
@@ -295,13 +295,26 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
         shared.update({f"group_{k}": v for k, v in group.items()}, group_cells=n)
         if grouped:
             shared["group_time_prepare_s"] = prepare_s
-    for cell, log in zip(todo, logs):
+    solos: dict[str, tuple[str, object] | None] = {}  # baseline key → (solo run id, per-trial) or None
+    unfilled: set[str] = set()  # baselines whose assisted cells were logged without differences
+    for cell, log in sorted(zip(todo, logs), key=lambda c: c[0].rc.assistant["name"] != SOLO):  # solos first
         try:
             frame, per_trial, agg, t_metrics = cell_metrics(log)
             timings = {**shared, "time_metrics_s": t_metrics}
+            diffs = {}
+            if cell.rc.assistant["name"] != SOLO:
+                if cell.baseline not in solos:  # not simulated here: an earlier job's, if FINISHED
+                    solos[cell.baseline] = finished_solo(exp_id, cell.baseline)
+                solo = solos[cell.baseline]
+                if solo is None:
+                    unfilled.add(cell.baseline)
+                else:
+                    diffs = {"metrics": difference_metrics(per_trial, solo[1]), "solo_run": solo[0]}
             _log_cell(client, cell.run_id, cell.cfg, cell.container, log, frame, per_trial, agg, timings,
-                      cell.rc.tracking)
+                      cell.rc.tracking, **diffs)
             client.set_terminated(cell.run_id, "FINISHED")
+            if cell.rc.assistant["name"] == SOLO:
+                solos[cell.baseline] = (cell.run_id, per_trial)
             results[cell.name] = agg
             print(f"[vip] {cell.name} seed={cell.rc.trial.seed}: crashes={agg['crashes']:.0f} "
                   f"mean|θ|={agg['mean_abs_theta_deg']:.1f}° ({timings['time_simulate_s']:.2f} s"
@@ -309,13 +322,16 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
         except Exception as e:  # record, then go on with the other cells
             results[cell.name] = _fail(client, cell, e)
             errors.append(e)
-    if logs:
-        for key in dict.fromkeys(c.baseline for c in todo):
-            try:
-                fill_differences(exp_id, key)
-            except Exception as e:  # derived numbers: the sweep's end (or a rerun) fills the gap
-                print(f"[vip] differences for baseline {key} not filled now: {type(e).__name__}: {e}",
-                      file=sys.stderr)
+    # Differences still missing: this job's assisted cells logged before their solo was FINISHED,
+    # and other jobs' assisted cells of a solo logged here — in a sweep, its end fills every
+    # baseline of its cells anyway (vip.tracking.SweepTracking), so those are left to it.
+    solo_here = {c.baseline for c in todo if c.rc.assistant["name"] == SOLO} if logs else set()
+    for key in sorted(unfilled | (set() if parent is not None else solo_here)):
+        try:
+            fill_differences(exp_id, key)
+        except Exception as e:  # derived numbers: the sweep's end (or a rerun) fills the gap
+            print(f"[vip] differences for baseline {key} not filled now: {type(e).__name__}: {e}",
+                  file=sys.stderr)
     if errors and parent is None:
         raise errors[0]
     return results
@@ -368,16 +384,21 @@ def _fail(client, cell: Cell, e: Exception) -> dict:
     return {"failed": str(e)}
 
 
-def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timings, tracking_cfg) -> None:
-    from mlflow.entities import Metric
+def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timings, tracking_cfg,
+              metrics: dict | None = None, solo_run: str | None = None) -> None:
+    """The cell's aggregates, timings and per-trial metrics (and, given its solo run, its
+    differences from it with the `vip.diffs_solo_run` tag, vip.baseline) in batched writes, then
+    its artifacts in one upload."""
+    from mlflow.entities import Metric, RunTag
 
     now = int(time.time() * 1000)
-    ms = [Metric(k, float(v), now, 0) for k, v in {**agg, **timings}.items()]
+    ms = [Metric(k, float(v), now, 0) for k, v in {**agg, **timings, **(metrics or {})}.items()]
     for col in per_trial.columns:
         for i, v in enumerate(per_trial[col].to_numpy()):
             ms.append(Metric(f"trial_{col}", float(v), now, int(per_trial.index[i])))
+    tags = [RunTag(Tag.DIFFS_SOLO_RUN, solo_run)] if solo_run else []
     for i in range(0, len(ms), 900):
-        client.log_batch(run_id, metrics=ms[i:i + 900])
+        client.log_batch(run_id, metrics=ms[i:i + 900], tags=tags if i == 0 else [])
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         (tmp / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(container)))
