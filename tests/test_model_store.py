@@ -333,3 +333,23 @@ def test_a_cell_flies_the_versions_its_profiles_alias_names(tmp_path, run_store)
     assert set(cells["params.assistant.model"]) == {"models:/vip-dl-mlp-good-w0-mars@quick",
                                                     "models:/vip-rl-sac@quick"}
     assert set(cells["params.crash_predictor.model"]) == {"models:/vip-crash-gru@quick"}
+
+
+def test_resolving_once_asks_the_registry_once_per_reference_within_its_scope(root, monkeypatch):
+    with mlflow.start_run():
+        first = registry.log_pd("vip-pd-scope", 0.3, 0.12)
+        second = registry.log_pd("vip-pd-scope", 0.4, 0.1)
+    registry.set_alias("vip-pd-scope", "quick", first.version)
+    asked = []
+    real = registry._resolve
+    monkeypatch.setattr(registry, "_resolve", lambda *a: asked.append(a[0]) or real(*a))
+    with registry.resolving_once():
+        assert registry.resolve("models:/vip-pd-scope@quick").version == first.version
+        registry.set_alias("vip-pd-scope", "quick", second.version)  # moved inside the scope: not seen
+        assert registry.resolve("models:/vip-pd-scope@quick").version == first.version
+        with pytest.raises(registry.ModelNotRegistered):  # a failure is raised each time, not kept
+            registry.resolve("models:/vip-pd-missing@quick")
+        with pytest.raises(registry.ModelNotRegistered):
+            registry.resolve("models:/vip-pd-missing@quick")
+    assert asked == ["models:/vip-pd-scope@quick", "models:/vip-pd-missing@quick", "models:/vip-pd-missing@quick"]
+    assert registry.resolve("models:/vip-pd-scope@quick").version == second.version  # outside: asked again

@@ -193,9 +193,25 @@ class Cell:
 
 def prepare_cell(cfg: DictConfig) -> Cell:
     """Validate a cell's composed config and derive its resume key, baseline key and run name."""
-    rc = validate(cfg)
+    return prepare_cells([cfg])[0]
+
+
+def prepare_cells(cfgs: list[DictConfig]) -> list[Cell]:
+    """`prepare_cell` for each config of a group: the store made current once for each distinct
+    `tracking` section, each model reference resolved once (vip.registry.resolving_once)."""
+    cells, ready = [], None
+    with registry.resolving_once():
+        for cfg in cfgs:
+            rc = validate(cfg)
+            if rc.tracking != ready:
+                tracking.prepare_store(rc.tracking)  # the registry the cell's models resolve in
+                ready = rc.tracking
+            cells.append(_prepared(cfg, rc))
+    return cells
+
+
+def _prepared(cfg: DictConfig, rc: RunConfig) -> Cell:
     container = to_container(cfg)  # resolved once, without the hydra node
-    tracking.prepare_store(rc.tracking)  # the registry the cell's models resolve in
     semantic = semantic_config(container)
     return Cell(cfg, rc, container, key=tracking.resume_key(semantic), baseline=baseline_key(semantic),
                 name=f"{rc.pilot['name']}/{rc.assistant['name']}",
@@ -234,7 +250,7 @@ def run_cell(cfg: DictConfig):
         result = run_cells([prepare_cell(cfg)], grouped=False)
         return next(iter(result.values()))
     t = time.perf_counter()
-    cells = [prepare_cell(c) for c in compose_group(members)]
+    cells = prepare_cells(compose_group(members))
     return run_cells(cells, grouped=True, prepare_s=time.perf_counter() - t)
 
 

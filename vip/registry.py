@@ -59,9 +59,34 @@ def parse(uri_or_name: str) -> tuple[str, str | None, str | None]:
     return s, None, None
 
 
+_resolved: list[dict] = []  # the innermost `resolving_once` scope's answers, (reference, registry) → version
+
+
+@contextmanager
+def resolving_once():
+    """Within it, each reference is asked of the registry once and its answer reused. Why: a job
+    preparing a cell group resolves the same few models several times per cell (resume key, run
+    tags): 330 queries, ~2.5 s, for a grid job of 66 cells. A scope, not a process cache: an alias
+    moved between two jobs (re-selected twins) is seen by the next one."""
+    _resolved.append({})
+    try:
+        yield
+    finally:
+        _resolved.pop()
+
+
 def resolve(uri_or_name: str, train_command: str | None = None):
     """The ModelVersion a name/alias/version refers to; ModelNotRegistered (one line) if absent,
     RegistryUnavailable (one line) if the registry did not answer."""
+    if not _resolved:
+        return _resolve(uri_or_name, train_command)
+    key = (uri_or_name, mlflow.get_registry_uri())
+    if key not in _resolved[-1]:
+        _resolved[-1][key] = _resolve(uri_or_name, train_command)  # an error is raised, not kept
+    return _resolved[-1][key]
+
+
+def _resolve(uri_or_name: str, train_command: str | None):
     name, alias, version = parse(uri_or_name)
     client = MlflowClient()
     try:
