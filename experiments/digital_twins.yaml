@@ -25,6 +25,8 @@ trial:
 tracking:
   experiment: digital_twins
   log_plots: false             # phase plots are drawn by the report from the stored trial logs
+  log_trial_metrics: false     # per-trial values stay in per_trial_metrics.csv, which the report reads: as
+                               # MLflow metrics they were 450 rows per 30-trial cell, ~0.2 s of writes each
 pilots: [good_vip, med_vip, bad_vip, good_mars, med_mars, bad_mars]
 
 hydra:

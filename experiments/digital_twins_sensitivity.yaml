@@ -22,6 +22,7 @@ tracking:
   experiment: digital_twins_sensitivity
   log_plots: false
   log_trials: false            # the sensitivity report needs per-trial metrics only
+  log_trial_metrics: false     # ... from per_trial_metrics.csv (as in experiment=digital_twins)
 pilots: [good_vip, med_vip, bad_vip, good_mars, med_mars, bad_mars]
 assistants: [none, sac, ddpg, sac_bc, ddpg_bc, sac_airl, mlp_gmb_0, lstm_g_0.2, gru_g_0.2]
 

@@ -409,9 +409,10 @@ def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timing
 
     now = int(time.time() * 1000)
     ms = [Metric(k, float(v), now, 0) for k, v in {**agg, **timings, **(metrics or {})}.items()]
-    for col in per_trial.columns:
-        for i, v in enumerate(per_trial[col].to_numpy()):
-            ms.append(Metric(f"trial_{col}", float(v), now, int(per_trial.index[i])))
+    if tracking_cfg.get("log_trial_metrics", True):
+        for col in per_trial.columns:
+            for i, v in enumerate(per_trial[col].to_numpy()):
+                ms.append(Metric(f"trial_{col}", float(v), now, int(per_trial.index[i])))
     tags = [RunTag(Tag.DIFFS_SOLO_RUN, solo_run)] if solo_run else []
     for i in range(0, len(ms), 900):
         client.log_batch(run_id, metrics=ms[i:i + 900], tags=tags if i == 0 else [])

@@ -9,3 +9,4 @@ artifact_root: null            # null: the server's default (mlflow-artifacts:/,
 experiment: vip
 log_trials: true               # per-step trial logs (parquet, zstd) as artifacts
 log_plots: true                # phase plot per cell
+log_trial_metrics: true        # per-trial values as metrics trial_<metric> (step = trial); always in per_trial_metrics.csv
