@@ -15,6 +15,16 @@ run alone has its own run start → end. Σ simulate is the sum of the runs' `ti
 (a grouped cell's share of its group's one engine call, so the shares add up to the calls).
 `--runtime torch|onnx|auto` runs the sweep with `inference.runtime=<runtime>` (without it: the
 config's default), so the grid can be timed under each runtime.
+A second table says where the time outside the simulation goes, in seconds: before the jobs
+(process start-up, the preflight's composing and validating, the model check: command start →
+the sweep's parent run), and per cell group (means over the groups) its job's start (parent run
+→ its first cell run, less its preparing; with more groups than workers, the later ones' waiting too), preparing (`group_time_prepare_s`: composing or
+looking up and validating its cells, resume keys), creating its runs (first → last run start),
+building its policies (`group_time_build_s`: model loading, runtime export) and logging (last run
+start + build + simulate → last run end: metrics, artifacts, differences); after the jobs: the
+last run's end → the command's (the sweep's end, its gap-filling, shutdown). The host's speed
+varies by up to ±20 % within hours here, so compare figures of one run with another's phase by
+phase, with the networks' seconds as the gauge of the host's speed.
 Usage: python benchmarks/grid.py [--experiment digital_twins] [--trials 3 30] [--workers 2] [--runtime onnx] [-- override ...]
 e.g. python benchmarks/grid.py --trials 3 -- 'assistants=[none,sac],[ddpg,pd]'
 """
@@ -46,7 +56,7 @@ def sweep(experiment: str, n_trials: int, workers: int, extra: list[str]) -> dic
             "VIP_REGISTRY_URI", f"sqlite:///{ROOT}/outputs/mlflow.db")}
         mlflow.set_tracking_uri(store)
         mlflow.search_experiments()  # creates the store's schema, outside the timed sweep
-        t = time.perf_counter()
+        t, started = time.perf_counter(), time.time()
         r = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True)
         wall = time.perf_counter() - t
         if r.returncode != 0:
@@ -54,6 +64,7 @@ def sweep(experiment: str, n_trials: int, workers: int, extra: list[str]) -> dic
             raise SystemExit(f"grid benchmark: the sweep failed (exit {r.returncode})")
         mlflow.set_tracking_uri(store)
         runs = mlflow.search_runs(search_all_experiments=True, filter_string="tags.`vip.kind` = 'cell'")
+        parent = mlflow.search_runs(search_all_experiments=True, filter_string="tags.`vip.kind` = 'sweep'")
     group = runs["tags.vip.cell_group"] if "tags.vip.cell_group" in runs else runs["run_id"]
     runs = runs.assign(group=group.fillna(runs["run_id"]))
     by = runs.groupby("group")
@@ -63,9 +74,25 @@ def sweep(experiment: str, n_trials: int, workers: int, extra: list[str]) -> dic
     nets = {role: runs.get(f"metrics.time_net_{role}_s", 0.0).sum() for role in ("pilot", "assistant", "crash_predictor")}
     net = sum(nets.values())
     return {"cells": len(runs), "groups": len(group_wall), "wall_s": wall,
+            "phases": phases(runs, by, parent["start_time"].iloc[0].timestamp() - started, wall, started),
             "cell_mean_s": group_wall.sum() / len(runs), "cell_max_s": per_cell.max(),
             "simulate_s": sim, "outside_share": 1 - sim / (workers * wall),
             "network_share": net / (workers * wall), "floor_s": net / workers, "nets": nets}
+
+
+def phases(runs, by, parent_start_s: float, wall: float, started: float) -> dict:
+    """Seconds outside the simulation by phase (the module's docstring), from the runs' times."""
+    first = by["start_time"].min().map(lambda x: x.timestamp() - started)
+    last_start = by["start_time"].max().map(lambda x: x.timestamp() - started)
+    last_end = by["end_time"].max().map(lambda x: x.timestamp() - started)
+    one = by.first()
+    metric = (lambda k: one[f"metrics.group_{k}"]) if "metrics.group_time_build_s" in one else (
+        lambda k: one[f"metrics.{k}"])
+    prepare = one["metrics.group_time_prepare_s"] if "metrics.group_time_prepare_s" in one else 0.0 * first
+    build, simulate = metric("time_build_s"), metric("time_simulate_s")
+    return {"before jobs": parent_start_s, "job start": (first - parent_start_s - prepare).mean(),
+            "prepare": prepare.mean(), "create runs": (last_start - first).mean(), "build": build.mean(),
+            "log": (last_end - last_start - build - simulate).mean(), "after jobs": wall - last_end.max()}
 
 
 def main() -> None:
@@ -86,6 +113,10 @@ def main() -> None:
         print(f"{n:>6} {r['cells']:>6} {r['groups']:>6} {r['wall_s']:>8.1f} {r['cell_mean_s']:>11.2f} "
               f"{r['cell_max_s']:>10.2f} {r['simulate_s']:>10.1f} {r['outside_share']:>10.0%} "
               f"{r['network_share']:>9.0%} {r['floor_s']:>8.1f}  {nets}")
+    names = list(next(iter(results.values()))["phases"])
+    print(f"outside the simulation (s; per group: the groups' mean): {'trials':>6} " + " ".join(f"{k:>11}" for k in names))
+    for n, r in results.items():
+        print(f"{'':55}{n:>6} " + " ".join(f"{v:>11.1f}" for v in r["phases"].values()))
     if len(results) >= 2:
         lo, hi = min(results), max(results)
         print(f"{hi}-trial grid / {lo}-trial grid wall: {results[hi]['wall_s'] / results[lo]['wall_s']:.2f}× "

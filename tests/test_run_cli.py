@@ -83,6 +83,20 @@ def test_single_runs_get_their_differences_in_either_order(tmp_path, order):
     assert helped["tags.vip.diffs_solo_run"] == solo and np.isfinite(helped["metrics.diff_crashes"])
 
 
+def test_per_trial_values_as_metrics_only_when_asked(tmp_path):
+    for flag in ("true", "false"):
+        r = vip_run(tmp_path, "pilot=pd", "assistant=none", f"trial.seed={int(flag == 'true')}", "trial.duration_s=2",
+                    "trial.n_trials=2", f"tracking.log_trial_metrics={flag}")
+        assert r.returncode == 0, r.stderr[-2000:]
+    cells = cell_runs(tmp_path)[1]
+    client = mlflow.MlflowClient()
+    for _, row in cells.iterrows():
+        metrics = client.get_run(row["run_id"]).data.metrics
+        assert ("trial_crashes" in metrics) == (row["params.tracking.log_trial_metrics"] == "True")
+        assert "crashes" in metrics and len(pd.read_csv(client.download_artifacts(
+            row["run_id"], "per_trial_metrics.csv", str(tmp_path / row["run_id"])))) == 2
+
+
 def test_failing_cell_is_recorded_failed_and_the_sweep_goes_on(tmp_path):
     r = vip_run(tmp_path, "-m", "pilot.kp=0.6,not-a-number", "trial.duration_s=1", "trial.n_trials=1")
     assert r.returncode == 1

@@ -402,9 +402,9 @@ def _fail(client, cell: Cell, e: Exception) -> dict:
 
 def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timings, tracking_cfg,
               metrics: dict | None = None, solo_run: str | None = None) -> None:
-    """The cell's aggregates, timings and per-trial metrics (and, given its solo run, its
-    differences from it with the `vip.diffs_solo_run` tag, vip.baseline) in batched writes, then
-    its artifacts in one upload."""
+    """The cell's aggregates, timings, per-trial metrics (`trial_<m>`, step = trial, unless
+    `tracking.log_trial_metrics` is false) and, given its solo run, its differences from it with
+    the `vip.diffs_solo_run` tag (vip.baseline), in batched writes; then its artifacts in one upload."""
     from mlflow.entities import Metric, RunTag
 
     now = int(time.time() * 1000)
