@@ -225,23 +225,23 @@ def test_a_cell_that_fails_while_logging_is_failed_and_the_group_goes_on(tmp_pat
     monkeypatch.delenv("VIP_PARENT_RUN_ID", raising=False)
     real = run._log_cell
 
-    def flaky(client, run_id, cfg, *args):
-        if cfg.assistant.name == "pd":
+    def flaky(client, run_id, cfg, *args, **kwargs):
+        if cfg.pilot.name == "pd":
             raise RuntimeError("disk full")
-        return real(client, run_id, cfg, *args)
+        return real(client, run_id, cfg, *args, **kwargs)
 
     monkeypatch.setattr(run, "_log_cell", flaky)
     store = [f"tracking.uri=sqlite:///{tmp_path}/outputs/mlflow.db",
              f"tracking.artifact_root={tmp_path}/outputs/mlartifacts", "tracking.log_trials=false",
-             "tracking.log_plots=false", "trial.duration_s=1", "trial.n_trials=1"]
+             "tracking.log_plots=false", "trial.duration_s=1", "trial.n_trials=1", "assistant=pd"]
     with initialize_config_dir(config_dir=run.CONF_DIR, version_base="1.3"):
-        cells = [run.prepare_cell(compose(config_name="config", overrides=[*store, f"assistant={a}"]))
-                 for a in ("pd", "none")]  # the failing cell first: the one after it is still logged
+        cells = [run.prepare_cell(compose(config_name="config", overrides=[*store, f"pilot={p}"]))
+                 for p in ("pd", "human_good")]  # the failing cell first: the one after it is still logged
         with pytest.raises(RuntimeError, match="disk full"):  # outside a sweep: raised once all are recorded
             run.run_cells(cells, grouped=True)
     _, runs = cell_runs(tmp_path)
     status = sorted(zip(runs["tags.mlflow.runName"], runs["status"]))
-    assert status == [("pd/none", "FINISHED"), ("pd/pd", "FAILED")]
+    assert status == [("human_good/pd", "FINISHED"), ("pd/pd", "FAILED")]
     assert set(runs.loc[runs["status"] == "FAILED", "tags.vip.error"]) == {"RuntimeError: disk full"}
 
 
