@@ -85,3 +85,19 @@ def test_cells_composed_in_forked_processes_are_the_cells_composed_here(monkeypa
     assert len(here) == 6 and forked == here
     with pytest.raises(ConfigError, match="assistants entry 'bogus'"):  # an error names its cell, as here
         preflight(CONF_DIR, "config", ["pilot=pd", "assistants=[none,bogus,pd]"], validate)
+
+
+def test_idle_launcher_workers_are_ended_at_once():
+    import os
+
+    from joblib import Parallel, delayed
+    from joblib.externals.loky import reusable_executor
+
+    from vip.cli import end_idle_workers
+
+    assert Parallel(n_jobs=2, backend="loky")(delayed(os.getpid)() for _ in range(4))
+    workers = list(reusable_executor._executor._processes.values())
+    assert workers and all(w.is_alive() for w in workers)
+    end_idle_workers()
+    assert not any(w.is_alive() for w in workers)
+    end_idle_workers()  # nothing left to end: a no-op
