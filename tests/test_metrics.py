@@ -429,3 +429,25 @@ def test_the_counted_sign_flip_p_is_scipys_permutation_p():
             assert _wilcoxon_p(d)[0] == want, d
             tried += 1
     assert tried > 40
+
+
+def test_paired_t_ps_equals_one_test_per_column_bit_for_bit():
+    from vip.metrics import paired_t_p, paired_t_ps
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 10, 30):
+        for case in range(40):
+            a = rng.normal(size=(n, 12)) * rng.choice([1.0, 100.0, 1e-3])
+            b = a + rng.normal(size=a.shape)
+            if case % 2:
+                a, b = np.round(a), np.round(b)  # counts, with ties
+            b[:, 3] = a[:, 3] + 0.5  # constant differences
+            b[:, 4] = a[:, 4]  # none
+            if n > 2 and case % 3 == 0:
+                a[rng.integers(n), 5] = np.nan  # a trial without a value
+                b[:, 6] = np.nan
+            got = paired_t_ps(a, b)
+            for j in range(12):
+                ok = ~(np.isnan(a[:, j]) | np.isnan(b[:, j]))
+                want = paired_t_p(a[ok, j], b[ok, j])[0]
+                assert (np.isnan(want) and np.isnan(got[j])) or got[j] == want, (n, case, j)

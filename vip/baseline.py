@@ -43,17 +43,20 @@ def read_per_trial(client: MlflowClient, run_id: str, artifact_uri: str | None =
         return pd.read_csv(path, index_col="trial")
 
 
-def difference_metrics(assisted: pd.DataFrame, solo: pd.DataFrame) -> dict[str, float]:
-    """diff_<m> and diff_p_<m> for every metric column shared by the two per-trial frames."""
-    agg_a, agg_s = metrics.aggregate(assisted), metrics.aggregate(solo)
+def difference_metrics(assisted: pd.DataFrame, solo: pd.DataFrame, assisted_agg: dict | None = None,
+                       solo_agg: dict | None = None) -> dict[str, float]:
+    """diff_<m> and diff_p_<m> for every metric column shared by the two per-trial frames
+    (`*_agg`: their `metrics.aggregate`, when the caller has them already)."""
+    agg_a = metrics.aggregate(assisted) if assisted_agg is None else assisted_agg
+    agg_s = metrics.aggregate(solo) if solo_agg is None else solo_agg
     solo = solo.loc[assisted.index]
+    shared = [c for c in assisted.columns if c in solo.columns]
+    # only the t-test: the report computes the rest (Wilcoxon, bootstrap) once, for every cell
+    ps = metrics.paired_t_ps(assisted[shared].to_numpy(float), solo[shared].to_numpy(float))
     out = {}
-    for m in [c for c in assisted.columns if c in solo.columns]:
-        # only the t-test: the report computes the rest (Wilcoxon, bootstrap) once, for every cell
-        a, b = assisted[m].to_numpy(float), solo[m].to_numpy(float)
-        ok = ~(np.isnan(a) | np.isnan(b))
+    for m, p in zip(shared, ps):
         out[f"diff_{m}"] = float(agg_a[m] - agg_s[m])
-        out[f"diff_p_{m}"] = metrics.paired_t_p(a[ok], b[ok])[0]
+        out[f"diff_p_{m}"] = float(p)
     return out
 
 

@@ -311,7 +311,7 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
         shared.update({f"group_{k}": v for k, v in group.items()}, group_cells=n)
         if grouped:
             shared["group_time_prepare_s"] = prepare_s
-    solos: dict[str, tuple[str, object] | None] = {}  # baseline key → (solo run id, per-trial) or None
+    solos: dict[str, tuple | None] = {}  # baseline key → (solo run id, per-trial, aggregates) or None
     unfilled: set[str] = set()  # baselines whose assisted cells were logged without differences
     for cell, log in sorted(zip(todo, logs), key=lambda c: c[0].rc.assistant["name"] != SOLO):  # solos first
         try:
@@ -320,17 +320,18 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             diffs = {}
             if cell.rc.assistant["name"] != SOLO:
                 if cell.baseline not in solos:  # not simulated here: an earlier job's, if FINISHED
-                    solos[cell.baseline] = finished_solo(exp_id, cell.baseline)
+                    found = finished_solo(exp_id, cell.baseline)
+                    solos[cell.baseline] = None if found is None else (*found, metrics.aggregate(found[1]))
                 solo = solos[cell.baseline]
                 if solo is None:
                     unfilled.add(cell.baseline)
                 else:
-                    diffs = {"metrics": difference_metrics(per_trial, solo[1]), "solo_run": solo[0]}
+                    diffs = {"metrics": difference_metrics(per_trial, solo[1], agg, solo[2]), "solo_run": solo[0]}
             _log_cell(client, cell.run_id, cell.cfg, cell.container, log, frame, per_trial, agg, timings,
                       cell.rc.tracking, **diffs)
             client.set_terminated(cell.run_id, "FINISHED")
             if cell.rc.assistant["name"] == SOLO:
-                solos[cell.baseline] = (cell.run_id, per_trial)
+                solos[cell.baseline] = (cell.run_id, per_trial, agg)
             results[cell.name] = agg
             print(f"[vip] {cell.name} seed={cell.rc.trial.seed}: crashes={agg['crashes']:.0f} "
                   f"mean|θ|={agg['mean_abs_theta_deg']:.1f}° ({timings['time_simulate_s']:.2f} s"

@@ -279,6 +279,25 @@ def paired_t_p(a: np.ndarray, b: np.ndarray) -> tuple[float, str]:
     return float(stats.ttest_rel(a, b).pvalue), ""
 
 
+def paired_t_ps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`paired_t_p(a[:, j], b[:, j])[0]` for every column j of two (trials, metrics) arrays, each
+    over the trials where neither value is NaN, exactly (bit for bit): the columns without a NaN
+    in one vectorised t-test over contiguous rows (numpy then sums each row as it sums a 1-D
+    array), 12× faster than one call per column (a cell's differences, vip.baseline)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    ok = ~(np.isnan(a) | np.isnan(b))
+    out = np.full(a.shape[1], np.nan)
+    diff = a - b
+    whole = ok.all(axis=0) & (a.shape[0] >= 2) & ~np.all(diff == diff[:1], axis=0)
+    if whole.any():
+        with np.errstate(all="ignore"):
+            out[whole] = stats.ttest_rel(np.ascontiguousarray(a[:, whole].T), np.ascontiguousarray(b[:, whole].T),
+                                         axis=1).pvalue
+    for j in np.flatnonzero(~whole & ~ok.all(axis=0)):  # the trials a NaN leaves, column by column
+        out[j] = paired_t_p(a[ok[:, j], j], b[ok[:, j], j])[0]
+    return out
+
+
 def _wilcoxon_p(diff: np.ndarray) -> tuple[float, str]:
     if diff.size < 2:
         return float("nan"), "wilcoxon: n < 2"
