@@ -326,7 +326,7 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
                 if solo is None:
                     unfilled.add(cell.baseline)
                 else:
-                    diffs = {"metrics": difference_metrics(per_trial, solo[1], agg, solo[2]), "solo_run": solo[0]}
+                    diffs = {"differences": difference_metrics(per_trial, solo[1], agg, solo[2]), "solo_run": solo[0]}
             _log_cell(client, cell.run_id, cell.cfg, cell.container, log, frame, per_trial, agg, timings,
                       cell.rc.tracking, **diffs)
             client.set_terminated(cell.run_id, "FINISHED")
@@ -402,14 +402,14 @@ def _fail(client, cell: Cell, e: Exception) -> dict:
 
 
 def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timings, tracking_cfg,
-              metrics: dict | None = None, solo_run: str | None = None) -> None:
+              differences: dict | None = None, solo_run: str | None = None) -> None:
     """The cell's aggregates, timings, per-trial metrics (`trial_<m>`, step = trial, unless
     `tracking.log_trial_metrics` is false) and, given its solo run, its differences from it with
     the `vip.diffs_solo_run` tag (vip.baseline), in batched writes; then its artifacts in one upload."""
     from mlflow.entities import Metric, RunTag
 
     now = int(time.time() * 1000)
-    ms = [Metric(k, float(v), now, 0) for k, v in {**agg, **timings, **(metrics or {})}.items()]
+    ms = [Metric(k, float(v), now, 0) for k, v in {**agg, **timings, **(differences or {})}.items()]
     if tracking_cfg.get("log_trial_metrics", True):
         for col in per_trial.columns:
             for i, v in enumerate(per_trial[col].to_numpy()):
