@@ -18,8 +18,9 @@ config's default), so the grid can be timed under each runtime.
 A second table says where the time outside the simulation goes, in seconds: before the jobs
 (process start-up, the preflight's composing and validating, the model check: command start →
 the sweep's parent run), and per cell group (means over the groups) its job's start (parent run
-→ its first cell run, less its preparing; with more groups than workers, the later ones' waiting too), preparing (`group_time_prepare_s`: composing or
-looking up and validating its cells, resume keys), creating its runs (first → last run start),
+→ its first cell run, less its preparing; with more groups than workers, the later ones'
+waiting too), preparing (`group_time_prepare_s`: composing or looking up and validating its
+cells, resume keys), creating its runs (first → last run start),
 building its policies (`group_time_build_s`: model loading, runtime export) and logging (last run
 start + build + simulate → last run end: metrics, artifacts, differences); after the jobs: the
 last run's end → the command's (the sweep's end, its gap-filling, shutdown). The host's speed
@@ -74,22 +75,19 @@ def sweep(experiment: str, n_trials: int, workers: int, extra: list[str]) -> dic
     nets = {role: runs.get(f"metrics.time_net_{role}_s", 0.0).sum() for role in ("pilot", "assistant", "crash_predictor")}
     net = sum(nets.values())
     return {"cells": len(runs), "groups": len(group_wall), "wall_s": wall,
-            "phases": phases(runs, by, parent["start_time"].iloc[0].timestamp() - started, wall, started),
+            "phases": phases(by, parent["start_time"].iloc[0].timestamp() - started, wall, started),
             "cell_mean_s": group_wall.sum() / len(runs), "cell_max_s": per_cell.max(),
             "simulate_s": sim, "outside_share": 1 - sim / (workers * wall),
             "network_share": net / (workers * wall), "floor_s": net / workers, "nets": nets}
 
 
-def phases(runs, by, parent_start_s: float, wall: float, started: float) -> dict:
+def phases(by, parent_start_s: float, wall: float, started: float) -> dict:
     """Seconds outside the simulation by phase (the module's docstring), from the runs' times."""
-    first = by["start_time"].min().map(lambda x: x.timestamp() - started)
-    last_start = by["start_time"].max().map(lambda x: x.timestamp() - started)
-    last_end = by["end_time"].max().map(lambda x: x.timestamp() - started)
-    one = by.first()
-    metric = (lambda k: one[f"metrics.group_{k}"]) if "metrics.group_time_build_s" in one else (
-        lambda k: one[f"metrics.{k}"])
-    prepare = one["metrics.group_time_prepare_s"] if "metrics.group_time_prepare_s" in one else 0.0 * first
-    build, simulate = metric("time_build_s"), metric("time_simulate_s")
+    first, last_start, last_end = (by[col].agg(how).map(lambda x: x.timestamp() - started)
+                                   for col, how in (("start_time", "min"), ("start_time", "max"), ("end_time", "max")))
+    one = by.first()  # the group_* metrics: the same on every run of a group (one engine call)
+    build, simulate = one["metrics.group_time_build_s"], one["metrics.group_time_simulate_s"]
+    prepare = one.get("metrics.group_time_prepare_s", 0.0 * first)  # logged by cell groups only
     return {"before jobs": parent_start_s, "job start": (first - parent_start_s - prepare).mean(),
             "prepare": prepare.mean(), "create runs": (last_start - first).mean(), "build": build.mean(),
             "log": (last_end - last_start - build - simulate).mean(), "after jobs": wall - last_end.max()}

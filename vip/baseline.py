@@ -18,7 +18,6 @@ from pathlib import Path
 from urllib.parse import urlparse
 from urllib.request import url2pathname
 
-import numpy as np
 import pandas as pd
 from mlflow.entities import Metric, RunTag
 from mlflow.exceptions import MlflowException
@@ -91,10 +90,12 @@ def fill_differences(experiment_id: str, baseline_key: str) -> int:
     if not todo:
         return 0
     solo_trials = read_per_trial(client, solo_id, solo.info.artifact_uri)
+    solo_agg = metrics.aggregate(solo_trials)  # once for every run it is compared with
     now = int(time.time() * 1000)
     updated = 0
     for r in todo:
-        diffs = difference_metrics(read_per_trial(client, r.info.run_id, r.info.artifact_uri), solo_trials)
+        diffs = difference_metrics(read_per_trial(client, r.info.run_id, r.info.artifact_uri), solo_trials,
+                                   solo_agg=solo_agg)
         try:  # metrics and the tag in one batch (one transaction in the sqlite store)
             client.log_batch(r.info.run_id, metrics=[Metric(k, v, now, 0) for k, v in diffs.items()],
                              tags=[RunTag(Tag.DIFFS_SOLO_RUN, solo_id)])

@@ -190,6 +190,11 @@ class Cell:
     run_id: str | None = None
     models: dict = field(default_factory=dict)  # role → the registered version its `models:/` reference names now
 
+    @property
+    def solo(self) -> bool:
+        """A solo baseline cell (vip.baseline): its assisted cells' differences are taken from it."""
+        return self.rc.assistant["name"] == SOLO
+
 
 def prepare_cell(cfg: DictConfig) -> Cell:
     """Validate a cell's composed config and derive its resume key, baseline key and run name."""
@@ -313,12 +318,12 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             shared["group_time_prepare_s"] = prepare_s
     solos: dict[str, tuple | None] = {}  # baseline key → (solo run id, per-trial, aggregates) or None
     unfilled: set[str] = set()  # baselines whose assisted cells were logged without differences
-    for cell, log in sorted(zip(todo, logs), key=lambda c: c[0].rc.assistant["name"] != SOLO):  # solos first
+    for cell, log in sorted(zip(todo, logs), key=lambda c: not c[0].solo):  # solos first
         try:
             frame, per_trial, agg, t_metrics = cell_metrics(log)
             timings = {**shared, "time_metrics_s": t_metrics}
             diffs = {}
-            if cell.rc.assistant["name"] != SOLO:
+            if not cell.solo:
                 if cell.baseline not in solos:  # not simulated here: an earlier job's, if FINISHED
                     found = finished_solo(exp_id, cell.baseline)
                     solos[cell.baseline] = None if found is None else (*found, metrics.aggregate(found[1]))
@@ -330,7 +335,7 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             _log_cell(client, cell.run_id, cell.cfg, cell.container, log, frame, per_trial, agg, timings,
                       cell.rc.tracking, **diffs)
             client.set_terminated(cell.run_id, "FINISHED")
-            if cell.rc.assistant["name"] == SOLO:
+            if cell.solo:
                 solos[cell.baseline] = (cell.run_id, per_trial, agg)
             results[cell.name] = agg
             print(f"[vip] {cell.name} seed={cell.rc.trial.seed}: crashes={agg['crashes']:.0f} "
@@ -342,7 +347,7 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     # Differences still missing: this job's assisted cells logged before their solo was FINISHED,
     # and other jobs' assisted cells of a solo logged here — in a sweep, its end fills every
     # baseline of its cells anyway (vip.tracking.SweepTracking), so those are left to it.
-    solo_here = {c.baseline for c in todo if c.rc.assistant["name"] == SOLO} if logs else set()
+    solo_here = {c.baseline for c in todo if c.solo} if logs else set()
     for key in sorted(unfilled | (set() if parent is not None else solo_here)):
         try:
             fill_differences(exp_id, key)
