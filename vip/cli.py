@@ -26,6 +26,7 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from vip import compose_by_parts
 from vip.config import ConfigError, group_cells
 
 HYDRA_FLAGS_WITH_VALUE = {"--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
@@ -296,6 +297,12 @@ def _compose_cell(overrides: list[str]):
 
 
 def _compose_cells(cells: list[list[str]]) -> list:
+    """`_compose_cell` of each, in order, Hydra called once per option where the cells differ
+    only in options that write their own parts of the config (vip.compose_by_parts)."""
+    return compose_by_parts.compose_cells(cells, _compose_whole)
+
+
+def _compose_whole(cells: list[list[str]]) -> list:
     """`_compose_cell` of each, in order: in this process, or for many cells on a machine with
     several cores in forked ones (they inherit Hydra's initialised config search path)."""
     workers = min(os.cpu_count() or 1, 8)
