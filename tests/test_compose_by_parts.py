@@ -12,8 +12,8 @@ from vip.config import ConfigError, to_container, validate
 from vip.run import CONF_DIR
 
 
-def _unresolved(cfg):
-    return repr(compose_by_parts._unresolved(cfg))  # repr: the keys' order too
+def _resolved(cfg):
+    return repr(to_container(cfg))  # repr: the keys' order too
 
 
 def _compose(conf_dir, cells):
@@ -39,9 +39,8 @@ def test_the_study_cells_by_parts_equal_their_whole_composes():
     # the reference, the other 2 pilots, 3 assistants and 1 rule, and the check cell: 8 composes for 24 cells
     assert n_composed == 1 + 2 + 3 + 1 + 1
     for (cfg, msg), ref in zip(by_parts, each):
-        assert msg is None and "hydra" not in cfg
-        assert _unresolved(cfg) == _unresolved(ref)
-        assert to_container(cfg) == to_container(ref)
+        assert msg is None and isinstance(cfg, dict) and "hydra" not in cfg
+        assert _resolved(cfg) == _resolved(ref)
 
 
 def _conf(tmp_path, files: dict[str, str]):
@@ -61,14 +60,14 @@ CELLS = [[f"a={a}", f"b={b}", "x=2"] for a in ("one", "two", "three") for b in (
 def test_options_of_a_toy_config_by_parts(tmp_path):
     by_parts, n_composed, each = _compose(_conf(tmp_path, GROUPS), CELLS)
     assert n_composed == 1 + 2 + 2 + 1
-    assert [_unresolved(c) for c, _ in by_parts] == [_unresolved(c) for c in each]
+    assert [_resolved(c) for c, _ in by_parts] == [_resolved(c) for c in each]
 
 
 def test_an_option_writing_into_another_axis_part_is_composed_whole(tmp_path):
     files = {**GROUPS, "b/two.yaml": "# @package _global_\nb:\n  w: 2\na:\n  v: 9\n"}  # b=two also sets a.v
     by_parts, n_composed, each = _compose(_conf(tmp_path, files), CELLS)
     assert n_composed == 6 + len(CELLS)  # the parts overlap: every cell composed whole
-    assert [_unresolved(c) for c, _ in by_parts] == [_unresolved(c) for c in each]
+    assert [_resolved(c) for c, _ in by_parts] == [_resolved(c) for c in each]
 
 
 def test_options_that_do_not_combine_independently_are_composed_whole(tmp_path):
@@ -79,8 +78,15 @@ def test_options_that_do_not_combine_independently_are_composed_whole(tmp_path):
     cells = [[f"a={a}", f"b={b}"] for a in ("one", "two") for b in ("one", "two")] * 2
     by_parts, n_composed, each = _compose(_conf(tmp_path, files), cells)
     assert n_composed == 4 + len(cells)  # the check cell (two, two) is not the assembled one
-    assert [to_container(c)["c"]["z"] for c, _ in by_parts] == [0, 0, 0, 1] * 2
-    assert [_unresolved(c) for c, _ in by_parts] == [_unresolved(c) for c in each]
+    assert [c["c"]["z"] for c, _ in by_parts] == [0, 0, 0, 1] * 2
+    assert [_resolved(c) for c, _ in by_parts] == [_resolved(c) for c in each]
+
+
+def test_an_option_adding_a_top_level_key_is_composed_whole(tmp_path):
+    files = {**GROUPS, "b/two.yaml": "# @package _global_\nb:\n  w: 2\nextra: 1\n"}  # the keys' order would differ
+    by_parts, n_composed, each = _compose(_conf(tmp_path, files), CELLS)
+    assert n_composed == 6 + len(CELLS)
+    assert [_resolved(c) for c, _ in by_parts] == [_resolved(c) for c in each]
 
 
 def test_a_repeated_key_is_composed_whole(tmp_path):

@@ -152,9 +152,10 @@ def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[],
     stores: dict[str, dict] = {}
 
     def checked(cfg):
-        section = OmegaConf.select(cfg, "tracking")
+        section = cfg.get("tracking") if isinstance(cfg, dict) else OmegaConf.select(cfg, "tracking")
         if OmegaConf.is_dict(section):
             section = OmegaConf.to_container(section, resolve=True)
+        if isinstance(section, dict):
             stores.setdefault(f"{section.get('uri')} {section.get('registry_uri')}", section)
         return validate(cfg)
 
@@ -281,9 +282,10 @@ def _compose_for_sweep(conf_dir: str, config_name: str, combo: list[str], multir
         return cfg
 
 
-# Composing one cell costs ~0.14 s (half of it Hydra's own config); from this many cells on, the
-# preflight composes them in forked processes, one per core (the sensitivity sweep's 594: ≈ 90 → 53 s).
-PARALLEL_MIN = 64
+# Composing one cell costs ~0.15 s (half of it Hydra's own config); from this many composes on
+# (cells composed whole, or a sweep's parts: vip.compose_by_parts), the preflight runs them in
+# forked processes, one per core (forking costs ~0.2 s).
+PARALLEL_MIN = 16
 _FORKED: dict = {}  # what `_compose_cell` needs, set before forking: config name, base config, conf dir
 
 
@@ -323,8 +325,8 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
     cell, validated as it is) or a list of (label, overrides), each composed and validated on its
     own; a composition error names the label. The default, `vip.config.group_cells`, expands a
     job with `pilots` or `assistants` set (a config without those keys, e.g. training's, is one
-    cell per job); with `cells=None` every job is one cell. `keep(overrides, cfg)`, if given, is
-    called with each validated cell of a group (vip.composed_cells hands them to the jobs)."""
+    cell per job); with `cells=None` every job is one cell. A group's cells reach `validate` as
+    resolved plain dicts (vip.compose_by_parts: resolved once per cell); `keep(overrides, cell)`, if given, is called with each validated one (vip.composed_cells hands them to the jobs)."""
     overrides, multirun, info = split_args(argv)
     if info:
         return 0

@@ -18,9 +18,10 @@ Exact, and checked on every call rather than assumed:
   reference on the most axes, composed whole, is not the one assembled (options that do not
   combine independently), or any compose fails, those cells are composed whole, one by one, as
   before — so an error still names the cell it comes from;
-- a cell that repeats an override key (then the order matters) is composed whole.
-An assembled cell has no `hydra` node: nothing the preflight hands it to reads one (validation
-and vip.composed_cells drop it).
+- a cell that repeats an override key (then the order matters), or whose options add or drop a
+  top-level key, is composed whole.
+Every cell comes back resolved, as a plain dict without the `hydra` node (vip.config.to_container):
+what the preflight's validating and its handoff to the jobs (vip.composed_cells) both read.
 """
 from __future__ import annotations
 
@@ -28,20 +29,24 @@ from typing import Callable, Sequence
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+from vip.config import to_container
+
 MIN_CELLS = 8  # fewer cells of one shape: composed whole (the parts would cost as much)
 Composed = tuple  # (config, None) or (None, the one-line reason it does not compose)
 
 
 def compose_cells(cells: Sequence[list[str]], compose_many: Callable[[list[list[str]]], list[Composed]]) -> list[Composed]:
-    """`compose_many(cells)`'s answer — (config, None) or (None, reason) per cell, in order — with
-    Hydra called once per option where the cells allow it (see the module docstring)."""
+    """Each cell as (its resolved config, None) — a plain dict without the hydra node
+    (vip.config.to_container) — or (None, the one-line reason it does not compose), in order;
+    `compose_many(cells)` composes whole cells as Hydra configs, with Hydra called once per
+    option where the cells allow it (see the module docstring)."""
     out: list[Composed | None] = [None] * len(cells)
     whole: list[int] = []
     for shape in _shapes(cells):
         if len(shape) < MIN_CELLS or not _by_parts(cells, shape, compose_many, out):
             whole.extend(shape)
-    for i, result in zip(whole, compose_many([cells[i] for i in whole]) if whole else []):
-        out[i] = result
+    for i, (cfg, msg) in zip(whole, compose_many([cells[i] for i in whole]) if whole else []):
+        out[i] = (None if cfg is None else to_container(cfg), msg)
     return out  # type: ignore[return-value]
 
 
@@ -74,19 +79,32 @@ def _by_parts(cells, shape: list[int], compose_many, out: list) -> bool:
     composed = compose_many([list(ref.values()), *with_option, cells[shape[check]]])
     if any(cfg is None for cfg, _ in composed):
         return False
-    reference, checked = composed[0][0], composed[-1][0]
+    reference, whole_check = composed[0][0], composed[-1][0]
     base = _unresolved(reference)
     option_cfg = {opt: cfg for opt, (cfg, _) in zip(options, composed[1:-1])}
+    if any(list(_unresolved(cfg)) != list(base) for cfg in option_cfg.values()):
+        return False  # an option adds or drops a top-level key: the keys' order would differ
     parts = {axis: set() for axis in axes}
     for (axis, _), cfg in option_cfg.items():
         parts[axis] |= _differing(base, _unresolved(cfg))
     claimed = [k for keys in parts.values() for k in keys]
     if len(claimed) != len(set(claimed)):
         return False
-    assembled = [_assemble(reference, [(parts[a], option_cfg.get((a, c[a]))) for a in axes]) for c in keyed]
-    if repr(_unresolved(assembled[check])) != repr(_unresolved(checked)):  # repr: the keys' order too
-        return False
-    for i, cfg in zip(shape, assembled):
+    # one working copy of the reference; each cell puts every axis's part in place (its option's,
+    # or the reference's) and is read resolved before the next
+    work = OmegaConf.masked_copy(reference, [k for k in reference.keys() if k != "hydra"])
+    OmegaConf.set_struct(work, True)  # as Hydra's compose returns it
+    resolved = []
+    for j, c in enumerate(keyed):
+        with open_dict(work):
+            for axis in axes:
+                source = reference if c[axis] == ref[axis] else option_cfg[(axis, c[axis])]
+                for k in parts[axis]:
+                    work[k] = source[k]
+        if j == check and repr(_unresolved(work)) != repr(_unresolved(whole_check)):  # repr: the keys' order too
+            return False
+        resolved.append(to_container(work))
+    for i, cfg in zip(shape, resolved):
         out[i] = (cfg, None)
     return True
 
@@ -98,20 +116,3 @@ def _unresolved(cfg: DictConfig) -> dict:
 
 def _differing(a: dict, b: dict) -> set[str]:
     return {k for k in a.keys() | b.keys() if k not in a or k not in b or a[k] != b[k]}
-
-
-def _assemble(reference: DictConfig, parts: list[tuple[set[str], DictConfig | None]]) -> DictConfig:
-    """The reference (without its hydra node) with each part's keys taken from its option's
-    compose (None: the cell has the reference's option on that axis)."""
-    cfg = OmegaConf.masked_copy(reference, [k for k in reference.keys() if k != "hydra"])
-    with open_dict(cfg):
-        for keys, option in parts:
-            if option is None:
-                continue
-            for k in keys:
-                if k in option:
-                    cfg[k] = option[k]
-                elif k in cfg:
-                    del cfg[k]
-    OmegaConf.set_struct(cfg, True)  # as Hydra's compose returns it
-    return cfg

@@ -38,7 +38,7 @@ def key(overrides: list[str]) -> str | None:
     return json.dumps(sorted(mine))
 
 
-def keep(overrides: list[str], cfg: DictConfig) -> None:
+def keep(overrides: list[str], cfg: DictConfig | dict) -> None:
     """Preflight: remember a composed cell's config (resolved, without the hydra node)."""
     from vip.config import to_container  # lazy: vip.config loads the engine; this module is also read by jobs
 
