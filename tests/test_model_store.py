@@ -353,3 +353,23 @@ def test_resolving_once_asks_the_registry_once_per_reference_within_its_scope(ro
             registry.resolve("models:/vip-pd-missing@quick")
     assert asked == ["models:/vip-pd-scope@quick", "models:/vip-pd-missing@quick", "models:/vip-pd-missing@quick"]
     assert registry.resolve("models:/vip-pd-scope@quick").version == second.version  # outside: asked again
+
+
+def test_weights_files_are_checked_without_torch_and_objects_are_still_found(tmp_path):
+    """The preflight's model check reads a weights file's pickle with pickletools: a state dict of
+    tensors is known plain without importing torch; anything else goes to torch, which refuses it."""
+    nets = networks()
+    plain = store.save_network(next(iter(nets.values())), tmp_path / "plain")
+    code = ("import sys; from vip.models import store; "
+            f"print(store.pickled_parts({str(plain)!r}), 'torch' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["[]", "False"]
+
+    (tmp_path / "module").mkdir()
+    torch.save(next(iter(nets.values())), tmp_path / "module" / store.WEIGHTS)  # a pickled module
+    assert not store._names_only_plain_globals(tmp_path / "module" / store.WEIGHTS)
+    assert store.pickled_parts(tmp_path / "module") == [store.WEIGHTS]
+    (tmp_path / "other").mkdir()  # plain, but with a global the scan does not list: torch decides
+    torch.save({"w": torch.zeros(2, dtype=torch.float64)}, tmp_path / "other" / store.WEIGHTS)
+    assert not store._names_only_plain_globals(tmp_path / "other" / store.WEIGHTS)
+    assert store.pickled_parts(tmp_path / "other") == []

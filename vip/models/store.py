@@ -92,10 +92,39 @@ def _torch_load(path_or_bytes, what: str):
         raise ModelFormatError(f"{what} does not load as plain weights ({type(e).__name__})") from e
 
 
+# What torch.save writes for state dicts of float tensors (every weights file vip writes, SB3's
+# policy and optimiser states): a subset of the globals torch's weights-only unpickler allows.
+PLAIN_GLOBALS = frozenset({"collections OrderedDict", "torch._utils _rebuild_tensor_v2", "torch FloatStorage"})
+# opcodes that name or call a global other than through GLOBAL (whose argument the scan reads)
+_OTHER_GLOBALS = frozenset({"STACK_GLOBAL", "INST", "EXT1", "EXT2", "EXT4"})
+
+
+def _names_only_plain_globals(path: Path) -> bool:
+    """True when the torch file's pickle names no global outside PLAIN_GLOBALS — then no
+    unpickler can call anything but those, so it holds no pickled objects — read with pickletools,
+    without importing torch (~2 s: the preflight's model check runs in the command's own process,
+    which never needs torch). False: not known this way; torch decides."""
+    import pickletools
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            pickles = [n for n in z.namelist() if n.endswith("/data.pkl") or n == "data.pkl"]
+            if len(pickles) != 1:
+                return False
+            for op, arg, _ in pickletools.genops(z.read(pickles[0])):
+                if op.name in _OTHER_GLOBALS or (op.name == "GLOBAL" and arg not in PLAIN_GLOBALS):
+                    return False
+    except Exception:  # not a zip, a broken pickle: torch decides (and names the problem)
+        return False
+    return True
+
+
 def _is_pickle_of_objects(path: Path) -> bool:
     """A torch file that only a full unpickler reads (a module, any object but tensors)."""
     import pickle
 
+    if _names_only_plain_globals(path):
+        return False
     try:
         _torch_load(path, path.name)
     except ModelFormatError as e:
