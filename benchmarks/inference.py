@@ -9,6 +9,9 @@ prints the median time per call of
   script     TorchScript, traced and frozen
   compile    torch.compile (inductor; compiled once per batch size, compile time not counted)
   onnx       ONNX Runtime, one thread: the session `inference.runtime=onnx` runs (vip.policies.onnx_runtime)
+  unrolled   the same session of a recurrent net exported with its RNN/LSTM/GRU unrolled into one
+             MatMul + activation per layer and time step, instead of ONNX's fused recurrent op
+             (a candidate, not a runtime vip offers: measured here before any choice)
   bf16       torch eager under CPU autocast to bfloat16 (reduced precision)
 
 as a ratio to eager, and the largest |output − eager output| over the batch. A runtime may be
@@ -57,6 +60,58 @@ def architectures() -> dict[str, tuple[nn.Module, tuple[int, int]]]:
     return out
 
 
+class Unrolled(nn.Module):
+    """A stacked nn.RNN / LSTM / GRU (batch-first, one direction, zero initial state, eval mode)
+    as explicit time steps on its own parameters, returning (outputs, None) as the module's
+    forward is used here (`seq, _ = rnn(z)`): traced for export, the loop becomes plain MatMul,
+    Add and activation nodes."""
+
+    def __init__(self, rnn: nn.RNNBase):
+        super().__init__()
+        self.rnn = rnn
+        self.kind = type(rnn).__name__
+
+    def _step(self, p: torch.Tensor, h, c, w_hh, b_hh):
+        hh = b_hh if h is None else h @ w_hh.T + b_hh
+        if self.kind == "RNN":
+            act = torch.tanh if self.rnn.nonlinearity == "tanh" else torch.relu
+            return act(p + hh), None
+        if self.kind == "LSTM":
+            i, f, g, o = (p + hh).chunk(4, 1)
+            c = torch.sigmoid(i) * torch.tanh(g) + (0 if c is None else torch.sigmoid(f) * c)
+            return torch.sigmoid(o) * torch.tanh(c), c
+        ir, iz, i_n = p.chunk(3, 1)
+        hr, hz, h_n = hh.expand(p.shape[0], -1).chunk(3, 1)
+        z = torch.sigmoid(iz + hz)
+        n = torch.tanh(i_n + torch.sigmoid(ir + hr) * h_n)
+        return (1 - z) * n + (0 if h is None else z * h), None
+
+    def forward(self, x: torch.Tensor):
+        seq = x
+        for layer in range(self.rnn.num_layers):
+            w_ih, w_hh, b_ih, b_hh = (getattr(self.rnn, f"{n}_l{layer}") for n in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"))
+            pre = seq @ w_ih.T + b_ih  # every time step's input projection in one product
+            h = c = None
+            outs = []
+            for t in range(pre.shape[1]):
+                h, c = self._step(pre[:, t], h, c, w_hh, b_hh)
+                outs.append(h)
+            seq = torch.stack(outs, 1)
+        return seq, None
+
+
+def unrolled(module: nn.Module) -> nn.Module | None:
+    """A copy of `module` with each recurrent submodule unrolled (None: it has none)."""
+    import copy
+
+    out = copy.deepcopy(module)
+    found = [(parent, name, child) for parent in out.modules() for name, child in parent.named_children()
+             if isinstance(child, (nn.RNN, nn.LSTM, nn.GRU))]
+    for parent, name, child in found:
+        setattr(parent, name, Unrolled(child))
+    return out.eval() if found else None
+
+
 def example(shape: tuple[int, int], batch: int, rng: np.random.Generator) -> torch.Tensor:
     w, f = shape
     size = (batch, f) if w == 0 else (batch, w, f)
@@ -93,6 +148,12 @@ def runtimes(module: nn.Module, x: torch.Tensor, skip: set[str]) -> dict:
         else:
             sess = session(module, (x.numpy(),))
             out["onnx"] = lambda t: sess.run(None, {"x0": t.numpy()})[0]
+            flat = unrolled(module) if "unrolled" not in skip else None
+            if flat is None:
+                out["unrolled"] = "no recurrent layer"
+            else:
+                flat_sess = session(flat, (x.numpy(),))
+                out["unrolled"] = lambda t: flat_sess.run(None, {"x0": t.numpy()})[0]
     if "bf16" not in skip:
         def bf16(t, m=module):
             with torch.autocast("cpu", dtype=torch.bfloat16):
@@ -105,13 +166,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--batches", default="1,30,330", help="batch sizes (rows per call), comma-separated")
     ap.add_argument("--repeats", type=int, default=30, help="timed calls per runtime and batch (median taken)")
-    ap.add_argument("--skip", default="", help="runtimes to skip: script,compile,onnx,bf16")
+    ap.add_argument("--skip", default="", help="runtimes to skip: script,compile,onnx,unrolled,bf16")
     args = ap.parse_args()
     torch.set_num_threads(1)
     batches = [int(b) for b in args.batches.split(",")]
     skip = {s for s in args.skip.split(",") if s}
+    if "onnx" in skip:
+        skip.add("unrolled")  # it runs the onnx session
     rng = np.random.default_rng(0)
-    names = ["eager", "script", "compile", "onnx", "bf16"]
+    names = ["eager", "script", "compile", "onnx", "unrolled", "bf16"]
     shown = [n for n in names if n not in skip]
     print(f"torch {torch.__version__}, 1 thread; cells: time per call (eager) or ratio to eager, "
           f"and max |Δ| vs eager; ok = within {TOLERANCE:g}\n")

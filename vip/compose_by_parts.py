@@ -6,8 +6,8 @@ sweep differ only in a few overrides — its axes: `pilot=`, `assistant=`, `resp
 otherwise equal ones, and each option of an axis writes only its own part of the config (`pilot`,
 `assistant`; `trial` for a pilot-response rule). So a reference cell is composed once, and once
 per option of each axis with that option in place of the reference's; a cell is the reference
-with each axis's part taken from the compose of its option there: 1 + 5 + 20 composes for the
-grid's 132 cells, 1 + 5 + 8 + 10 for the sensitivity sweep's 594.
+with each axis's part taken from the compose of its option there: 1 + 5 + 21 composes (and one
+check, below) for the grid's 132 cells, 1 + 5 + 8 + 10 (and one) for the sensitivity sweep's 594.
 
 Exact, and checked on every call rather than assumed:
 - an axis's part is the set of top-level keys in which its options' composes differ from the
