@@ -4,9 +4,9 @@ Hydra reports a bad override with a multi-line message and a stack-trace hint, a
 range would only surface inside a job. `preflight` composes the config of every combination a
 sweep will run (command-line sweeps and `hydra.sweeper.params`) and validates each, turning the
 first problem into one line and exit code 2 — before a store, run or output folder is touched.
-A job that stands for several cells (vip.run's `pilots` / `assistants` lists) is composed once
-per cell, so every cell of every job is validated; a cell that does not compose is reported with
-its label.
+A job that stands for several cells (vip.run's `pilots` / `assistants` lists) is expanded into
+its cells, each composed (from its options' parts where that is exact: vip.compose_by_parts) and
+validated; a cell that does not compose is reported with its label.
 """
 from __future__ import annotations
 

@@ -7,8 +7,9 @@ per cell in all. The preflight keeps each cell's resolved config (`keep`), `publ
 one JSON file in a temporary folder named by `ENV` (inherited by the launcher's worker processes)
 and a job looks its cells up (`lookup`) by their overrides. A cell it does not find (another
 spelling of an override, a launcher whose workers cannot see the file) is composed as before, so
-the numbers never depend on the handoff: the config is the one Hydra composed, from the same
-overrides, seconds earlier.
+the numbers never depend on the handoff: the config is the one Hydra composes from the same
+overrides (assembled from its options' parts only where that is exact, vip.compose_by_parts),
+seconds earlier.
 """
 from __future__ import annotations
 
