@@ -63,6 +63,17 @@ def test_options_of_a_toy_config_by_parts(tmp_path):
     assert [_resolved(c) for c, _ in by_parts] == [_resolved(c) for c in each]
 
 
+def test_a_part_holding_an_interpolation_resolves_in_the_cell(tmp_path):
+    # b's options set a top-level leaf, two of them as an interpolation into a's part: it must
+    # resolve in each cell's own context, not in the context of the option's compose
+    files = {**GROUPS, "b/one.yaml": "# @package _global_\nb:\n  w: 0\ny: 7\n",
+             **{f"b/{o}.yaml": f"# @package _global_\nb:\n  w: {i}\ny: ${{a.v}}\n" for i, o in [(1, "two"), (2, "three")]}}
+    by_parts, n_composed, each = _compose(_conf(tmp_path, files), CELLS)
+    assert n_composed == 1 + 2 + 2 + 1  # by parts, the check passed
+    assert [c["y"] for c, _ in by_parts] == [7, 0, 0, 7, 1, 1, 7, 2, 2]
+    assert [_resolved(c) for c, _ in by_parts] == [_resolved(c) for c in each]
+
+
 def test_an_option_writing_into_another_axis_part_is_composed_whole(tmp_path):
     files = {**GROUPS, "b/two.yaml": "# @package _global_\nb:\n  w: 2\na:\n  v: 9\n"}  # b=two also sets a.v
     by_parts, n_composed, each = _compose(_conf(tmp_path, files), CELLS)

@@ -100,7 +100,7 @@ def _by_parts(cells, shape: list[int], compose_many, out: list) -> bool:
             for axis in axes:
                 source = reference if c[axis] == ref[axis] else option_cfg[(axis, c[axis])]
                 for k in parts[axis]:
-                    work[k] = source[k]
+                    work[k] = source._get_node(k)  # the node as written: a top-level interpolation stays one
         if j == check and repr(_unresolved(work)) != repr(_unresolved(whole_check)):  # repr: the keys' order too
             return False
         resolved.append(to_container(work))
