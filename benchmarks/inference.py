@@ -148,12 +148,12 @@ def runtimes(module: nn.Module, x: torch.Tensor, skip: set[str]) -> dict:
         else:
             sess = session(module, (x.numpy(),))
             out["onnx"] = lambda t: sess.run(None, {"x0": t.numpy()})[0]
-            flat = unrolled(module) if "unrolled" not in skip else None
-            if flat is None:
-                out["unrolled"] = "no recurrent layer"
-            else:
+            flat = None if "unrolled" in skip else unrolled(module)
+            if flat is not None:
                 flat_sess = session(flat, (x.numpy(),))
                 out["unrolled"] = lambda t: flat_sess.run(None, {"x0": t.numpy()})[0]
+            elif "unrolled" not in skip:
+                out["unrolled"] = "no recurrent layer"
     if "bf16" not in skip:
         def bf16(t, m=module):
             with torch.autocast("cpu", dtype=torch.bfloat16):

@@ -299,8 +299,9 @@ def _compose_cell(overrides: list[str]):
 
 
 def _compose_cells(cells: list[list[str]]) -> list:
-    """`_compose_cell` of each, in order, Hydra called once per option where the cells differ
-    only in options that write their own parts of the config (vip.compose_by_parts)."""
+    """Each cell as (its resolved config, a plain dict, None) or (None, the reason it does not
+    compose), in order; Hydra is called once per option where the cells differ only in options
+    that write their own parts of the config (vip.compose_by_parts)."""
     return compose_by_parts.compose_cells(cells, _compose_whole)
 
 
@@ -326,7 +327,8 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
     own; a composition error names the label. The default, `vip.config.group_cells`, expands a
     job with `pilots` or `assistants` set (a config without those keys, e.g. training's, is one
     cell per job); with `cells=None` every job is one cell. A group's cells reach `validate` as
-    resolved plain dicts (vip.compose_by_parts: resolved once per cell); `keep(overrides, cell)`, if given, is called with each validated one (vip.composed_cells hands them to the jobs)."""
+    resolved plain dicts (vip.compose_by_parts: resolved once per cell); `keep(overrides, cell)`,
+    if given, is called with each validated one (vip.composed_cells hands them to the jobs)."""
     overrides, multirun, info = split_args(argv)
     if info:
         return 0

@@ -82,11 +82,12 @@ def _by_parts(cells, shape: list[int], compose_many, out: list) -> bool:
     reference, whole_check = composed[0][0], composed[-1][0]
     base = _unresolved(reference)
     option_cfg = {opt: cfg for opt, (cfg, _) in zip(options, composed[1:-1])}
-    if any(list(_unresolved(cfg)) != list(base) for cfg in option_cfg.values()):
+    written = {opt: _unresolved(cfg) for opt, cfg in option_cfg.items()}
+    if any(list(w) != list(base) for w in written.values()):
         return False  # an option adds or drops a top-level key: the keys' order would differ
     parts = {axis: set() for axis in axes}
-    for (axis, _), cfg in option_cfg.items():
-        parts[axis] |= _differing(base, _unresolved(cfg))
+    for (axis, _), w in written.items():
+        parts[axis] |= {k for k in base if w[k] != base[k]}
     claimed = [k for keys in parts.values() for k in keys]
     if len(claimed) != len(set(claimed)):
         return False
@@ -112,7 +113,3 @@ def _by_parts(cells, shape: list[int], compose_many, out: list) -> bool:
 def _unresolved(cfg: DictConfig) -> dict:
     return {k: OmegaConf.to_container(cfg[k], resolve=False) if OmegaConf.is_config(cfg[k]) else cfg[k]
             for k in cfg.keys() if k != "hydra"}
-
-
-def _differing(a: dict, b: dict) -> set[str]:
-    return {k for k in a.keys() | b.keys() if k not in a or k not in b or a[k] != b[k]}
