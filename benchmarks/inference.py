@@ -11,7 +11,7 @@ prints the median time per call of
   onnx       ONNX Runtime, one thread: the session `inference.runtime=onnx` runs (vip.policies.onnx_runtime)
   unrolled   the same session of a recurrent net exported with its RNN/LSTM/GRU unrolled into one
              MatMul + activation per layer and time step, instead of ONNX's fused recurrent op
-             (a candidate, not a runtime vip offers: measured here before any choice)
+             (vip.models.unrolled; `onnx_unrolled` in the `inference.auto` table)
   bf16       torch eager under CPU autocast to bfloat16 (reduced precision)
 
 as a ratio to eager, and the largest |output − eager output| over the batch. A runtime may be
@@ -33,6 +33,7 @@ from torch import nn
 from vip.models.crash_gru import CrashGRU
 from vip.models.mlp import MLPRegressor
 from vip.models.recurrent import RecurrentRegressor
+from vip.models.unrolled import unrolled
 
 TOLERANCE = 1e-6  # largest |Δ output| per call for a runtime to be adoptable as the default
 
@@ -49,6 +50,7 @@ def architectures() -> dict[str, tuple[nn.Module, tuple[int, int]]]:
         "MLP-0 (1 × 3)": MLPRegressor(window_s=0.0),
         "MLP-0.5 (26 × 3)": MLPRegressor(window_s=0.5),
         "RNN-0.2 (11 × 3)": RecurrentRegressor(cell="rnn", window_s=0.2),
+        "RNN-0.3 (16 × 3)": RecurrentRegressor(cell="rnn", window_s=0.3),  # the Medium twins' shape
         "LSTM-0.2 (11 × 3)": RecurrentRegressor(cell="lstm", window_s=0.2),
         "GRU-0.2 (11 × 3)": RecurrentRegressor(cell="gru", window_s=0.2),
         "LSTM-0.5 (26 × 3)": RecurrentRegressor(cell="lstm", window_s=0.5),
@@ -58,58 +60,6 @@ def architectures() -> dict[str, tuple[nn.Module, tuple[int, int]]]:
            for name, m in archs.items()}
     out["SAC actor (3)"] = (sac_actor().eval(), (0, 3))
     return out
-
-
-class Unrolled(nn.Module):
-    """A stacked nn.RNN / LSTM / GRU (batch-first, one direction, zero initial state, eval mode)
-    as explicit time steps on its own parameters, returning (outputs, None) as the module's
-    forward is used here (`seq, _ = rnn(z)`): traced for export, the loop becomes plain MatMul,
-    Add and activation nodes."""
-
-    def __init__(self, rnn: nn.RNNBase):
-        super().__init__()
-        self.rnn = rnn
-        self.kind = type(rnn).__name__
-
-    def _step(self, p: torch.Tensor, h, c, w_hh, b_hh):
-        hh = b_hh if h is None else h @ w_hh.T + b_hh
-        if self.kind == "RNN":
-            act = torch.tanh if self.rnn.nonlinearity == "tanh" else torch.relu
-            return act(p + hh), None
-        if self.kind == "LSTM":
-            i, f, g, o = (p + hh).chunk(4, 1)
-            c = torch.sigmoid(i) * torch.tanh(g) + (0 if c is None else torch.sigmoid(f) * c)
-            return torch.sigmoid(o) * torch.tanh(c), c
-        ir, iz, i_n = p.chunk(3, 1)
-        hr, hz, h_n = hh.expand(p.shape[0], -1).chunk(3, 1)
-        z = torch.sigmoid(iz + hz)
-        n = torch.tanh(i_n + torch.sigmoid(ir + hr) * h_n)
-        return (1 - z) * n + (0 if h is None else z * h), None
-
-    def forward(self, x: torch.Tensor):
-        seq = x
-        for layer in range(self.rnn.num_layers):
-            w_ih, w_hh, b_ih, b_hh = (getattr(self.rnn, f"{n}_l{layer}") for n in ("weight_ih", "weight_hh", "bias_ih", "bias_hh"))
-            pre = seq @ w_ih.T + b_ih  # every time step's input projection in one product
-            h = c = None
-            outs = []
-            for t in range(pre.shape[1]):
-                h, c = self._step(pre[:, t], h, c, w_hh, b_hh)
-                outs.append(h)
-            seq = torch.stack(outs, 1)
-        return seq, None
-
-
-def unrolled(module: nn.Module) -> nn.Module | None:
-    """A copy of `module` with each recurrent submodule unrolled (None: it has none)."""
-    import copy
-
-    out = copy.deepcopy(module)
-    found = [(parent, name, child) for parent in out.modules() for name, child in parent.named_children()
-             if isinstance(child, (nn.RNN, nn.LSTM, nn.GRU))]
-    for parent, name, child in found:
-        setattr(parent, name, Unrolled(child))
-    return out.eval() if found else None
 
 
 def example(shape: tuple[int, int], batch: int, rng: np.random.Generator) -> torch.Tensor:

@@ -14,6 +14,7 @@ import torch
 from vip import metrics
 from vip.models.crash_gru import CrashGRU
 from vip.models.recurrent import build
+from vip.models.unrolled import Unrolled
 from vip.policies import onnx_runtime
 from vip.policies.crash import GRUCrashPredictor
 from vip.policies.dl import DLPolicy
@@ -26,6 +27,7 @@ torch.set_num_threads(1)
 TOLERANCE = 1e-6  # issue #16: a runtime is adoptable only where each call stays this close to eager
 BATCHES = (1, 30, 330)  # one cell's trials … a whole cell group's rows
 ONNX = Inference(runtime="onnx", auto={})
+UNROLLED = Inference(runtime="auto", auto={a: "onnx_unrolled" for a in ("mlp", "rnn", "lstm", "gru", "crash_gru")})
 ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "0"}
 
 
@@ -40,9 +42,10 @@ class CountingSession:
         return self.session.run(*args, **kwargs)
 
 
-def regressor(arch: str, head: str = "point", window_s: float = 0.2, seed: int = 0):
+def regressor(arch: str, head: str = "point", window_s: float = 0.2, seed: int = 0, activation: str | None = None):
     torch.manual_seed(seed)
-    m = build(arch, window_s=window_s, sample_rate_hz=50.0, head=head, n_components=5).eval()
+    m = build(arch, window_s=window_s, sample_rate_hz=50.0, head=head, n_components=5,
+              **({"activation": activation} if activation else {})).eval()
     m.fit_normalization([0.0, 0.1, 0.0], [0.2, 0.5, 0.3], 0.01, 0.3)
     return m
 
@@ -53,9 +56,9 @@ def windows(batch: int, samples: int, seed: int) -> np.ndarray:
                            np.zeros((batch, samples, 1))], axis=2)
 
 
-def on_onnx(policy):
+def on_onnx(policy, settings: Inference = ONNX):
     """`policy` moved to ONNX Runtime, its session counting runs."""
-    policy.use_runtime(ONNX)
+    policy.use_runtime(settings)
     net = policy.actor.net if hasattr(policy, "actor") else policy.net
     assert isinstance(net, OnnxNet)
     net.session = CountingSession(net.session)
@@ -101,6 +104,74 @@ def test_every_dl_network_on_onnx_is_within_1e6_of_eager_per_call(arch, head, wi
     with torch.inference_mode():  # the torch path is still the module's own forward, bit for bit
         direct = m(torch.from_numpy(x)).numpy().astype(np.float64)
     assert np.array_equal(direct, DLPolicy(m, "again").act(windows(5, eager.window_samples, seed=1), np.arange(5)))
+
+
+class SequenceOnly(torch.nn.Module):
+    """A recurrent layer's output sequence as a module's only output (what the zoo's cores read)."""
+
+    def __init__(self, layer):
+        super().__init__()
+        self.layer = layer
+
+    def forward(self, x):
+        return self.layer(x)[0]
+
+
+def fused_ops(program, example: tuple[np.ndarray, ...]) -> set[str]:
+    """The fused recurrent ops in `program`'s ONNX export."""
+    import onnx
+
+    return {n.op_type for n in onnx.load_from_string(onnx_runtime.export(program, example)).graph.node} & {"RNN", "LSTM", "GRU"}
+
+
+@pytest.mark.parametrize("cell", ["rnn_tanh", "rnn_relu", "lstm", "gru"])
+def test_an_unrolled_layer_is_the_layer_as_plain_products(cell):
+    from vip.models.unrolled import unrolled
+
+    torch.manual_seed(0)
+    kind, _, act = cell.partition("_")
+    layer = {"rnn": torch.nn.RNN, "lstm": torch.nn.LSTM, "gru": torch.nn.GRU}[kind](
+        3, 16, num_layers=3, batch_first=True, dropout=0.2, **({"nonlinearity": act} if act else {})).eval()
+    x = torch.randn(7, 11, 3)
+    with torch.inference_mode():
+        assert torch.max(torch.abs(Unrolled(layer)(x)[0] - layer(x)[0])) <= 1e-6
+    wrapper = torch.nn.Sequential()
+    wrapper.add_module("rnn", layer)
+    flat = unrolled(wrapper)
+    assert isinstance(flat.rnn, Unrolled) and wrapper.rnn is layer and flat.rnn.rnn is not layer  # a copy
+    assert unrolled(torch.nn.Linear(3, 1)) is None
+    example = (x.numpy(),)
+    assert fused_ops(SequenceOnly(layer), example) == {kind.upper()} and not fused_ops(SequenceOnly(flat.rnn), example)
+    with pytest.raises(ValueError, match="batch-first"):
+        Unrolled(torch.nn.GRU(3, 4))
+
+
+@pytest.mark.parametrize("arch, head, window_s, stochastic, activation", [
+    ("rnn", "point", 0.2, False, "tanh"),
+    ("rnn", "point", 0.3, False, "relu"),
+    ("rnn", "mixture", 0.3, True, "tanh"),   # the Medium MARS twin's form: a sampling RNN
+    ("lstm", "point", 0.2, False, None),
+    ("gru", "mixture", 0.2, True, None),
+])
+def test_every_recurrent_network_unrolled_on_onnx_is_within_1e6_of_eager_per_call(arch, head, window_s,
+                                                                                   stochastic, activation):
+    m = regressor(arch, head, window_s, activation=activation)
+    eager = DLPolicy(m, "eager", stochastic=stochastic, spread=0.75)
+    flat = DLPolicy(m, "unrolled", stochastic=stochastic, spread=0.75)
+    fused = DLPolicy(m, "fused", stochastic=stochastic, spread=0.75)
+    session = on_onnx(flat, UNROLLED)
+    fused.use_runtime(ONNX)
+    assert flat.net.runtime == "onnx_unrolled" and fused.net.runtime == "onnx"
+    assert type(getattr(m, arch)) is not Unrolled and not m.training  # the shared model is untouched
+    outputs, differs = {}, []
+    for b in BATCHES:
+        w, rows = windows(b, eager.window_samples, seed=b), np.arange(b)
+        for pol in (eager, flat, fused):
+            pol.reset(b, [np.random.default_rng([7, r]) for r in rows])
+        outputs[b] = (eager.act(w, rows), flat.act(w, rows))
+        differs.append(not np.array_equal(outputs[b][1], fused.act(w, rows)))
+    assert_within_tolerance_and_computed_by_ort(outputs, session)
+    assert any(differs)  # another graph than the fused one, not the same session under another name
 
 
 def test_the_crash_gru_on_onnx_is_within_1e6_of_eager_per_call():
@@ -157,11 +228,12 @@ def test_one_session_per_model_and_variant_and_auto_picks_per_architecture():
     other.use_runtime(ONNX)
     assert len({id(p.net.session) for p in (a, mean, other)}) == 3
     assert set(onnx_runtime._SESSIONS[lstm]) == {("sample", 0.5), ("forward",), ("sample", 1.0)}
-    auto = Inference(runtime="auto", auto={"lstm": "onnx", "gru": "torch"})
-    pilots = [DLPolicy(lstm, "l"), DLPolicy(gru, "g"), GRUCrashPredictor(CrashGRU().eval())]
+    auto = Inference(runtime="auto", auto={"lstm": "onnx", "gru": "torch", "rnn": "onnx_unrolled"})
+    pilots = [DLPolicy(lstm, "l"), DLPolicy(gru, "g"), DLPolicy(regressor("rnn"), "r"),
+              GRUCrashPredictor(CrashGRU().eval())]
     for p in pilots:
         p.use_runtime(auto)
-    assert [p.net.runtime for p in pilots] == ["onnx", "torch", "torch"]  # unlisted (crash_gru): torch
+    assert [p.net.runtime for p in pilots] == ["onnx", "torch", "onnx_unrolled", "torch"]  # unlisted (crash_gru): torch
 
 
 # --- a cell group through vip.run on both runtimes --------------------------------------------------
@@ -288,7 +360,7 @@ def test_build_cell_puts_the_networks_on_the_configured_runtime(cell_store):
 
 @pytest.mark.parametrize("arg, expected", [
     ("inference.runtime=tensorrt", "inference.runtime='tensorrt' is invalid: expected one of torch, onnx, auto"),
-    ("inference.auto.lstm=fast", "inference.auto.lstm='fast' is invalid: expected torch or onnx"),
+    ("inference.auto.lstm=fast", "inference.auto.lstm='fast' is invalid: expected one of torch, onnx, onnx_unrolled"),
     ("+inference.auto.transformer=onnx", "inference.auto.transformer is not a known key: expected one of mlp, rnn"),
 ])
 def test_a_bad_runtime_is_one_line_and_exit_2(tmp_path, arg, expected):

@@ -171,11 +171,11 @@ def inference_settings(section: Mapping | None) -> Inference:
             raise ConfigError(f"inference.{key} is not a known key: expected one of {', '.join(INFERENCE_KEYS)}")
     runtime, auto = section.get("runtime"), section.get("auto")
     _check(runtime in RUNTIMES, "inference.runtime", runtime, f"one of {', '.join(RUNTIMES)}")
-    _check(isinstance(auto, Mapping), "inference.auto", auto, f"a mapping of architecture → {' or '.join(PER_NETWORK)}")
+    _check(isinstance(auto, Mapping), "inference.auto", auto, f"a mapping of architecture → one of {', '.join(PER_NETWORK)}")
     for arch, choice in auto.items():
         if arch not in ARCHITECTURES:
             raise ConfigError(f"inference.auto.{arch} is not a known key: expected one of {', '.join(ARCHITECTURES)}")
-        _check(choice in PER_NETWORK, f"inference.auto.{arch}", choice, " or ".join(PER_NETWORK))
+        _check(choice in PER_NETWORK, f"inference.auto.{arch}", choice, f"one of {', '.join(PER_NETWORK)}")
     settings = Inference(runtime=runtime, auto=dict(auto))
     if settings.needs_onnx():
         missing = [m for m in ONNX_PACKAGES if importlib.util.find_spec(m) is None]

@@ -4,7 +4,9 @@ Why a choice: a grid's time is mostly the networks' forward calls, and ONNX Runt
 one thread) stays within 1e-6 of torch eager per call on every architecture of the zoo
 (benchmarks/inference.py) while being faster on some. `inference.runtime` (conf/config.yaml)
 picks it for the networks of a cell: `torch`, `onnx`, or `auto` — per architecture, what the
-`inference.auto` table says (an architecture it does not list: torch).
+`inference.auto` table says (an architecture it does not list: torch), which may also name
+`onnx_unrolled`: ONNX Runtime on the network with its recurrent layers written out as time steps
+(vip.models.unrolled), the faster ONNX form of a plain RNN.
 
 How it reaches the networks: a network policy (DLPolicy, GRUCrashPredictor, RLAssistant) is
 built evaluating its network with torch, through a `Net` (float32 arrays in, a float32 array
@@ -22,7 +24,8 @@ import numpy as np
 
 REFERENCE = "torch"  # eager fp32: what every other runtime is checked against
 RUNTIMES = (REFERENCE, "onnx", "auto")
-PER_NETWORK = (REFERENCE, "onnx")  # what `auto` may pick for an architecture
+UNROLLED = "onnx_unrolled"
+PER_NETWORK = (REFERENCE, "onnx", UNROLLED)  # what `auto` may pick for an architecture
 # the names `inference.auto` keys the zoo's architectures by (DL regressors by their `arch`)
 ARCHITECTURES = ("mlp", "rnn", "lstm", "gru", "crash_gru", "sac_actor", "td3_actor")
 
@@ -35,7 +38,7 @@ class Inference:
     auto: Mapping[str, str]
 
     def runtime_for(self, arch: str | None) -> str:
-        """torch or onnx for a network of architecture `arch` (None: one without an exported form)."""
+        """One of PER_NETWORK for a network of architecture `arch` (None: one without an exported form)."""
         if arch is None:
             return REFERENCE
         if self.runtime == "auto":
@@ -43,7 +46,7 @@ class Inference:
         return self.runtime
 
     def needs_onnx(self) -> bool:
-        return self.runtime == "onnx" or (self.runtime == "auto" and "onnx" in self.auto.values())
+        return self.runtime == "onnx" or (self.runtime == "auto" and any(v != REFERENCE for v in self.auto.values()))
 
 
 class TorchNet:
@@ -68,9 +71,10 @@ def net(owner, program: Callable, example: tuple[np.ndarray, ...], arch: str | N
     runtime for `arch` (None: torch). `example`: float32 inputs of the program's shapes at some
     batch size, for the export; `variant` tells apart the programs of one owner (its forward, a
     mixture draw at a spread) in the per-process session cache."""
-    if settings is None or settings.runtime_for(arch) == REFERENCE:
+    runtime = REFERENCE if settings is None else settings.runtime_for(arch)
+    if runtime == REFERENCE:
         return TorchNet(program)
     # lazy: onnxruntime and the exporter load only for a cell that uses them
     from vip.policies.onnx_runtime import onnx_net
 
-    return onnx_net(owner, variant, program, example)
+    return onnx_net(owner, variant, program, example, unroll=runtime == UNROLLED)

@@ -7,7 +7,10 @@ thread for the same reason). The export is torch's TorchScript-based exporter (`
 which needs the `onnx` package but not onnxscript) with the batch axis dynamic, so one session
 serves every batch the engine hands a policy (a cell's trials, a whole group's rows).
 
-One session per (loaded model, variant) per process: the registry builds each version once per
+`unroll=True` exports the program with its recurrent layers written out as time steps
+(vip.models.unrolled) instead of ONNX's fused recurrent ops: the `onnx_unrolled` runtime.
+
+One session per (loaded model, variant, form) per process: the registry builds each version once per
 process (vip.registry.load), and a sweep builds the same pilot for many cell groups. A session
 holds the weights as they were at export, so a module trained in place afterwards would keep
 its old session; vip.run exports only the registry's loaded models, which nothing trains.
@@ -21,6 +24,8 @@ from typing import Callable
 
 import numpy as np
 
+from vip.policies.inference import UNROLLED
+
 try:
     import onnxruntime as ort
 except ImportError:  # a core dependency; missing only in a broken environment
@@ -31,12 +36,12 @@ _SESSIONS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # owner mo
 
 
 class OnnxNet:
-    """A session as a Net (vip.policies.inference): float32 arrays in, the first output out."""
+    """A session as a Net (vip.policies.inference): float32 arrays in, the first output out;
+    `runtime` names the form (onnx, onnx_unrolled)."""
 
-    runtime = "onnx"
-
-    def __init__(self, session: "ort.InferenceSession"):
+    def __init__(self, session: "ort.InferenceSession", runtime: str = "onnx"):
         self.session = session
+        self.runtime = runtime
         self.inputs = [i.name for i in session.get_inputs()]
 
     def __call__(self, *arrays: np.ndarray) -> np.ndarray:
@@ -71,9 +76,17 @@ def session(program: Callable, example: tuple[np.ndarray, ...]) -> "ort.Inferenc
     return ort.InferenceSession(export(program, example), opts, providers=["CPUExecutionProvider"])
 
 
-def onnx_net(owner, variant: tuple, program: Callable, example: tuple[np.ndarray, ...]) -> OnnxNet:
-    """The Net of `owner`'s `variant`, exporting `program` the first time this process asks."""
+def onnx_net(owner, variant: tuple, program: Callable, example: tuple[np.ndarray, ...],
+             unroll: bool = False) -> OnnxNet:
+    """The Net of `owner`'s `variant` (unrolled or not), exporting `program` the first time this
+    process asks."""
     per_model = _SESSIONS.setdefault(owner, {})
-    if variant not in per_model:
-        per_model[variant] = session(program, example)
-    return OnnxNet(per_model[variant])
+    key = (*variant, "unrolled") if unroll else variant
+    if key not in per_model:
+        if unroll:
+            # lazy: vip.models imports torch, which this module leaves to the exporter's call
+            from vip.models.unrolled import unrolled
+
+            program = unrolled(program) or program  # a network without recurrent layers: as it is
+        per_model[key] = session(program, example)
+    return OnnxNet(per_model[key], UNROLLED if unroll else "onnx")
