@@ -127,3 +127,21 @@ def test_naming_the_profiles_alias_keeps_the_cells_resume_keys(store):
     # other aliases (a twin's role, a fine-tuned version) and pinned versions are keyed as written
     for model in ("models:/vip-twin-good-mars@good_mars", "models:/vip-rl-x@hitl", "models:/vip-rl-x/1"):
         assert key_view({"model": model}, "pilot", "quick") == {"model": model}
+
+
+@pytest.mark.parametrize("overrides", [
+    ["experiment=digital_twins", "pilot=med_mars", "assistant=rnn_g_0.2"],
+    ["experiment=digital_twins_sensitivity", "pilot=good_vip", "assistant=sac", "response=onset_0.4"],
+    ["pilot=pd", "assistant=pd", "trial.follow=ref"],
+])
+def test_a_cells_logged_config_is_the_yaml_omegaconf_writes(overrides):
+    """vip.config.config_yaml skips OmegaConf's DictConfig; the file must not change for it."""
+    from omegaconf import OmegaConf
+
+    from vip.config import config_yaml
+
+    cell = {k: v for k, v in compose("config", overrides).items() if k != "hydra"}
+    odd = {"null": "null", "number": "1.0", "interpolation": "${x}", "missing": "???", "unicode": "θ 12°",
+           "nested": [1, {"none": None}], "small": 1e-6, "true": "true", "empty": ""}
+    for c in (cell, odd):
+        assert config_yaml(c) == OmegaConf.to_yaml(OmegaConf.create(c))

@@ -22,12 +22,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from vip import composed_cells, metrics, registry, tracking
 from vip.baseline import SOLO, difference_metrics, fill_differences, finished_solo
 from vip.cli import fail
-from vip.config import (CONF_DIR, RunConfig, build_policy, cell_overrides, group_choices, group_members,
+from vip.config import (CONF_DIR, RunConfig, build_policy, config_yaml, cell_overrides, group_choices, group_members,
                         to_container, validate)
 from vip.mlflow_names import Artifact, Tag
 from vip.models.threads import one_torch_thread
@@ -424,7 +424,7 @@ def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timing
         client.log_batch(run_id, metrics=ms[i:i + 900], tags=tags if i == 0 else [])
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        (tmp / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(container)))
+        (tmp / "config.yaml").write_text(config_yaml(container))
         per_trial.to_csv(tmp / Artifact.PER_TRIAL)
         if tracking_cfg.get("log_trials", True):
             log.save(tmp / Artifact.TRIAL_LOG)

@@ -313,6 +313,15 @@ def to_container(cfg: DictConfig | Mapping) -> dict:
     return {k: v for k, v in cfg.items() if k != "hydra"}
 
 
+def config_yaml(container: Mapping) -> str:
+    """The YAML `OmegaConf.to_yaml` writes for a plain container (its dumper and options), without
+    building a DictConfig of it first: that took ~20 ms of each cell's logging."""
+    from omegaconf._utils import get_omega_conf_dumper
+
+    return yaml.dump(dict(container), default_flow_style=False, allow_unicode=True, sort_keys=False,
+                     Dumper=get_omega_conf_dumper())
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """The validated parts of one cell's config (policies are built later, by role)."""
