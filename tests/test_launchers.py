@@ -93,3 +93,79 @@ def test_slurm_config_renders_an_sbatch_job_array(tmp_path, monkeypatch):
                  "#SBATCH --cpus-per-task=1", "#SBATCH --mem=4GB", "export MLFLOW_DISABLE_TELEMETRY=true"):
         assert line in script, script
 
+
+
+GROUP_SWEEP = ["-m", "pilot=pd", "assistants=[none,pd]", "trial.seed=0,1", "trial.duration_s=1", "trial.n_trials=2",
+               "tracking.log_plots=false", "tracking.log_trials=false"]
+
+
+def _clean_env(monkeypatch, tmp_path):
+    from vip import composed_cells, tracking
+
+    monkeypatch.chdir(tmp_path)
+    for name in (tracking.PARENT_ENV, tracking.SWEEP_ENV, tracking.SWEEP_FILE_ENV, composed_cells.ENV):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setattr("sys.argv", ["vip.run"])
+
+
+def test_the_workers_started_during_the_checks_run_the_sweep_and_see_what_the_parent_wrote_later(
+        tmp_path, monkeypatch):
+    """vip.warm_workers: Hydra's joblib launcher reuses the executor the warm-up started (every
+    cell's owner is a warmed process), and those workers, started before the parent run and the
+    preflight's cells existed, still nest their cells under the sweep and take its cells."""
+    from vip import composed_cells, run, tracking, warm_workers
+
+    _clean_env(monkeypatch, tmp_path)
+    warmed: list[int] = []
+    wait = warm_workers.Warm.wait
+    monkeypatch.setattr(warm_workers.Warm, "wait", lambda self: warmed.extend(wait(self)) or self.pids)
+    keep = composed_cells.keep
+
+    def marked(overrides, cfg):  # the preflight's configs, told apart from a job's own compose
+        keep(overrides, {**cfg, "trial": {**cfg["trial"], "duration_s": 1.5}})
+
+    monkeypatch.setattr(composed_cells, "keep", marked)
+    run.main([*GROUP_SWEEP, f"hydra.sweep.dir={tmp_path}/multirun"])
+    assert len(warmed) == 2
+    client = MlflowClient(f"sqlite:///{tmp_path}/outputs/mlflow.db")
+    exp = client.get_experiment_by_name("vip")
+    sweep, = client.search_runs([exp.experiment_id], filter_string="tags.`vip.kind` = 'sweep'")
+    cells = client.search_runs([exp.experiment_id], filter_string="tags.`vip.kind` = 'cell'")
+    assert len(cells) == 4 and {r.info.status for r in cells} == {"FINISHED"}
+    assert {int(r.data.tags["vip.owner"].split("/")[1]) for r in cells} <= set(warmed)
+    assert {r.data.tags.get("mlflow.parentRunId") for r in cells} == {sweep.info.run_id}
+    assert {r.data.tags["vip.sweep_id"] for r in cells} == {"multirun"}
+    assert sweep.data.tags["vip.children_finished"] == "4"
+    assert {r.data.params["trial.duration_s"] for r in cells} == {"1.5"}  # the preflight's configs
+    assert not composed_cells._folder and tracking.SWEEP_FILE_ENV not in os.environ  # nothing left
+
+
+def test_a_sweep_whose_checks_fail_ends_the_workers_it_started(tmp_path, monkeypatch, capsys):
+    import time
+
+    import pytest
+    from joblib.externals.loky import reusable_executor
+
+    from vip import composed_cells, run, warm_workers
+
+    _clean_env(monkeypatch, tmp_path)
+    processes = []
+    start = warm_workers.start
+
+    def recording(*args):
+        handle = start(*args)
+        processes.extend(reusable_executor._executor._processes.values())
+        return handle
+
+    monkeypatch.setattr(warm_workers, "start", recording)
+    with pytest.raises(SystemExit) as e:  # the first job composes (the warm-up starts), the second is invalid
+        run.main(["-m", "experiment=smoke", "trial.acceptance_prob=0.5,1.5", f"hydra.sweep.dir={tmp_path}/multirun"])
+    assert e.value.code == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "vip.run: error: trial.acceptance_prob=1.5 is invalid: expected a probability in [0, 1]"]
+    assert len(processes) == 2
+    deadline = time.monotonic() + 30
+    while any(p.is_alive() for p in processes) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(p.is_alive() for p in processes)
+    assert not composed_cells._folder and not (tmp_path / "outputs").exists()

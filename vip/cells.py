@@ -271,7 +271,7 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     from mlflow.tracking import MlflowClient
 
     exp_id = tracking.prepare_store(cells[0].rc.tracking)  # the cells of a group share `tracking`
-    parent = os.environ.get(tracking.PARENT_ENV)
+    parent, sweep_id = tracking.sweep_ids()
     results: dict = {}
     todo = []
     for cell in cells:
@@ -290,7 +290,7 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     started = []
     for cell in todo:
         try:
-            _start_run(client, exp_id, cell, parent, group_id if grouped else None)
+            _start_run(client, exp_id, cell, (parent, sweep_id), group_id if grouped else None)
             if grouped and group_id is None:
                 group_id = cell.run_id
                 client.set_tag(cell.run_id, Tag.CELL_GROUP, group_id)
@@ -359,14 +359,15 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     return results
 
 
-def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: str | None) -> None:
+def _start_run(client, exp_id: str, cell: Cell, sweep: tuple[str | None, str], group_id: str | None) -> None:
     """Create the cell's run (RUNNING; sets `cell.run_id`) with its tags and params, as
-    `mlflow.start_run` + `mlflow.log_params` would."""
+    `mlflow.start_run` + `mlflow.log_params` would; `sweep`: (parent run id or None, sweep id)."""
     from mlflow.entities import Param
     from mlflow.tracking.context import registry as context_registry
     from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 
     rc = cell.rc
+    parent, sweep_id = sweep
     tags = {
         Tag.KIND: "cell",
         Tag.RESUME_KEY: cell.key,
@@ -381,7 +382,7 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, group_id: st
         Tag.PROFILE: str(cell.container.get("profile", "")),
         Tag.INFERENCE_RUNTIME: rc.inference.runtime,
         Tag.GIT_COMMIT: tracking.git_commit(),
-        Tag.SWEEP_ID: os.environ.get(tracking.SWEEP_ENV, ""),
+        Tag.SWEEP_ID: sweep_id,
         Tag.OWNER: tracking.owner(),
         MLFLOW_RUN_NAME: cell.name,
     }

@@ -127,14 +127,17 @@ def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[],
             validate: Callable[[object], object], argv: list[str] | None = None,
             after_preflight: Callable[[], None] | None = None, cells: CellsOf | None = group_cells,
             keep: Callable[[list[str], object], None] | None = None,
-            after_run: Callable[[], None] | None = None) -> None:
+            after_run: Callable[[], None] | None = None, warm: Callable[[object], object] | None = None) -> None:
     """Validate every job of the command line, then hand it to Hydra; exit 1 if any job FAILED.
 
     `+experiment=x` is accepted as a synonym of `experiment=x` (the group is in the defaults list).
     `--help` is Hydra's, or `app_help` when Hydra could not compose the config to show it (a
     required group unset). Every tracking server the jobs name must answer before anything runs
     (`vip.tracking.check_reachable`). `cells`, `keep`: see `preflight`; `after_run` runs when
-    Hydra returns or raises (clean-up of what `after_preflight` made).
+    Hydra returns or raises, or the checks fail (clean-up of what `warm` and `after_preflight`
+    made). `warm(cfg)`, in a multirun,
+    gets the first composed job and may start the launcher's workers (vip.warm_workers.start);
+    they end with the command, the checks' failure included.
     A multirun says how many cells it checked, and how long that took."""
     argv = sys.argv[1:] if argv is None else argv
     argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
@@ -163,20 +166,36 @@ def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[],
     t = time.perf_counter()
     if multirun:
         print(f"[{prog}] composing and validating every cell of the sweep before anything runs", flush=True)
+    warmed: list = []
+
+    def first_job(cfg) -> None:
+        handle = warm(cfg) if warm is not None else None
+        if handle is not None:
+            warmed.append(handle)
+
     try:
-        n = preflight(conf_dir, config_name, argv, checked, cells, keep)
-        for section in stores.values():
-            tracking.check_reachable(section)
-    except (ConfigError, tracking.StoreUnreachable) as e:
-        fail(prog, str(e))
-    if multirun:
-        print(f"[{prog}] {n} cells valid ({time.perf_counter() - t:.1f} s)", flush=True)
-    try:
+        try:
+            n = preflight(conf_dir, config_name, argv, checked, cells, keep, first_job=first_job)
+            for section in stores.values():
+                tracking.check_reachable(section)
+        except (ConfigError, tracking.StoreUnreachable) as e:
+            fail(prog, str(e))
+        if multirun:
+            print(f"[{prog}] {n} cells valid ({time.perf_counter() - t:.1f} s)", flush=True)
         if after_preflight is not None:
             after_preflight()
+    except BaseException:
+        for handle in warmed:  # nothing runs: the warmed workers end now
+            handle.cancel()
+        if after_run is not None:
+            after_run()
+        raise
+    try:
         sys.argv = [sys.argv[0], *argv]
         hydra_main()
     finally:
+        for handle in warmed:
+            handle.wait()
         end_idle_workers()
         if after_run is not None:
             after_run()
@@ -319,7 +338,8 @@ def _compose_whole(cells: list[list[str]]) -> list:
 
 def preflight(conf_dir: str, config_name: str, argv: list[str],
               validate: Callable[[object], object], cells: CellsOf | None = group_cells,
-              keep: Callable[[list[str], object], None] | None = None) -> int:
+              keep: Callable[[list[str], object], None] | None = None,
+              first_job: Callable[[object], None] | None = None) -> int:
     """Compose + validate every job of the command line; returns the number of cells validated.
 
     `cells(job, overrides)` says whether a composed job stands for several cells: None (it is one
@@ -328,7 +348,9 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
     job with `pilots` or `assistants` set (a config without those keys, e.g. training's, is one
     cell per job); with `cells=None` every job is one cell. A group's cells reach `validate` as
     resolved plain dicts (vip.compose_by_parts: resolved once per cell); `keep(overrides, cell)`,
-    if given, is called with each validated one (vip.composed_cells hands them to the jobs)."""
+    if given, is called with each validated one (vip.composed_cells hands them to the jobs);
+    `first_job(cfg)`, in a multirun, with the first job as composed (its `hydra` node included),
+    before the rest is composed (vip.warm_workers starts the launcher's workers then)."""
     overrides, multirun, info = split_args(argv)
     if info:
         return 0
@@ -347,6 +369,9 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
                 if checked + len(pending) >= MAX_COMBINATIONS:
                     break
                 cfg = _compose_for_sweep(conf_dir, config_name, combo, multirun)
+                if multirun and first_job is not None and checked + len(pending) == 0:
+                    first_job(cfg)
+                    first_job = None
                 sweep_params = OmegaConf.select(cfg, "hydra.sweeper.params") if multirun else None
                 extra = [[]]
                 if sweep_params:

@@ -48,16 +48,25 @@ def keep(overrides: list[str], cfg: DictConfig | dict) -> None:
         _kept[k] = to_container(cfg)
 
 
+def reserve() -> str:
+    """Name the file in `ENV` now and write it at `publish`: a worker process inherits the
+    environment when it starts, so workers started before the preflight ends (vip.warm_workers)
+    would not see a name set later, and would compose their cells again. Returns the folder,
+    which `discard` removes with whatever else the sweep's parent put in it."""
+    if not _folder:
+        folder = tempfile.mkdtemp(prefix="vip-cells-")
+        os.environ[ENV] = str(Path(folder) / "cells.json")
+        _folder.append(folder)
+    return _folder[0]
+
+
 def publish() -> str | None:
     """Write the kept cells for the jobs; returns the folder `discard` removes (None: none kept)."""
     if not _kept:
         return None
-    folder = tempfile.mkdtemp(prefix="vip-cells-")
-    path = Path(folder) / "cells.json"
-    path.write_text(json.dumps(_kept))
-    os.environ[ENV] = str(path)
-    _folder.append(folder)
-    return folder
+    reserve()
+    Path(os.environ[ENV]).write_text(json.dumps(_kept))
+    return _folder[0]
 
 
 def discard() -> None:

@@ -12,6 +12,7 @@ call, logged as the runs the cells give as one job each) are described in vip.ce
 """
 from __future__ import annotations
 
+import os
 from functools import cache
 
 import hydra
@@ -41,8 +42,22 @@ def main(argv: list[str] | None = None) -> None:
         _models().check()
         composed_cells.publish()  # the jobs' cells, as the preflight composed them
 
+    def warm(cfg):
+        from vip import tracking, warm_workers  # lazy: joblib and the launcher's module load only for a sweep
+
+        # before the workers start, which inherit the environment then: the names of the files the
+        # parent writes later, the cells' configs and the sweep's ids
+        tracking.reserve_sweep_file(composed_cells.reserve())
+        return warm_workers.start(cfg.get("hydra"), cfg)
+
+    def after_run() -> None:
+        from vip import tracking  # lazy, as in warm
+
+        composed_cells.discard()
+        os.environ.pop(tracking.SWEEP_FILE_ENV, None)
+
     run_app("vip.run", CONF_DIR, "config", _hydra_main, lambda cfg: _models()(cfg), argv,
-            after_preflight=after_preflight, keep=composed_cells.keep, after_run=composed_cells.discard)
+            after_preflight=after_preflight, keep=composed_cells.keep, after_run=after_run, warm=warm)
 
 
 if __name__ == "__main__":

@@ -35,6 +35,9 @@ from vip.mlflow_names import Tag, where
 PARENT_ENV = "VIP_PARENT_RUN_ID"
 LAST_SWEEP: dict = {}  # filled by SweepTracking.on_multirun_end: parent run id and child status counts
 SWEEP_ENV = "VIP_SWEEP_ID"
+# a file the sweep's parent writes both ids into as well, for worker processes started before the
+# parent run existed (vip.warm_workers): a process inherits the environment only when it starts
+SWEEP_FILE_ENV = "VIP_SWEEP_FILE"
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 for _noisy in ("mlflow.store.db.utils", "alembic", "alembic.runtime.migration"):
     logging.getLogger(_noisy).setLevel(logging.WARNING)  # store creation/migration chatter
@@ -241,6 +244,24 @@ def finished_run_with_key(experiment_id: str | list[str], key: str):
     return runs[0] if runs else None
 
 
+def reserve_sweep_file(folder: str) -> None:
+    """Before the workers start: name the file (in `folder`) the sweep's ids will be written to."""
+    os.environ[SWEEP_FILE_ENV] = str(Path(folder) / "sweep.json")
+
+
+def sweep_ids() -> tuple[str | None, str]:
+    """In a job: (the sweep's parent run id or None, the sweep id or ""), from the environment or,
+    in a worker started before the parent run existed, from the file named by SWEEP_FILE_ENV."""
+    parent, path = os.environ.get(PARENT_ENV), os.environ.get(SWEEP_FILE_ENV)
+    if parent is None and path:
+        try:
+            ids = json.loads(Path(path).read_text())
+            return ids["parent"], ids["sweep"]
+        except (OSError, ValueError, KeyError):  # no sweep wrote it (a single run): not nested
+            pass
+    return parent, os.environ.get(SWEEP_ENV, "")
+
+
 def _abandon_parent(run_id: str) -> None:
     """At exit: a parent run whose sweep never reached its end (launcher error, Ctrl-C) is FAILED."""
     if os.environ.get(PARENT_ENV) == run_id:
@@ -269,11 +290,17 @@ class SweepTracking(Callback):
                                               Tag.OWNER: owner()})
         os.environ[PARENT_ENV] = run.info.run_id
         os.environ[SWEEP_ENV] = sweep_id
+        path = os.environ.get(SWEEP_FILE_ENV)
+        if path:  # written whole, then renamed: a job never reads half a file
+            Path(path + ".tmp").write_text(json.dumps({"parent": run.info.run_id, "sweep": sweep_id}))
+            os.replace(path + ".tmp", path)
         atexit.register(_abandon_parent, run.info.run_id)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         run_id = os.environ.pop(PARENT_ENV, None)
         os.environ.pop(SWEEP_ENV, None)
+        if os.environ.get(SWEEP_FILE_ENV):
+            Path(os.environ.pop(SWEEP_FILE_ENV)).unlink(missing_ok=True)
         if run_id:
             client = MlflowClient()
             children = client.search_runs([client.get_run(run_id).info.experiment_id],

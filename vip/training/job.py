@@ -5,7 +5,6 @@ the model it registers), call the model's `trainer(cfg) -> dict` inside it, and 
 """
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -70,7 +69,7 @@ def train(cfg: DictConfig) -> dict:
 
     c = validate_train(cfg)
     exp_id = tracking.prepare_store(c["tracking"])
-    parent = os.environ.get(tracking.PARENT_ENV)
+    parent = tracking.sweep_ids()[0]
     trainer = resolve_target(c["model"]["trainer"], "model.trainer")
     # the storage format too: a model stored in an older format (pickled) is retrained, not skipped
     key = tracking.resume_key({**{k: c.get(k) for k in ("model", "data", "physics", "profile", "seed")},
