@@ -50,7 +50,6 @@ def architectures() -> dict[str, tuple[nn.Module, tuple[int, int]]]:
         "MLP-0 (1 × 3)": MLPRegressor(window_s=0.0),
         "MLP-0.5 (26 × 3)": MLPRegressor(window_s=0.5),
         "RNN-0.2 (11 × 3)": RecurrentRegressor(cell="rnn", window_s=0.2),
-        "RNN-0.3 (16 × 3)": RecurrentRegressor(cell="rnn", window_s=0.3),  # the Medium twins' shape
         "LSTM-0.2 (11 × 3)": RecurrentRegressor(cell="lstm", window_s=0.2),
         "GRU-0.2 (11 × 3)": RecurrentRegressor(cell="gru", window_s=0.2),
         "LSTM-0.5 (26 × 3)": RecurrentRegressor(cell="lstm", window_s=0.5),
