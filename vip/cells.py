@@ -290,7 +290,7 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     started = []
     for cell in todo:
         try:
-            _start_run(client, exp_id, cell, (parent, sweep_id), group_id if grouped else None)
+            _start_run(client, exp_id, cell, parent, sweep_id, group_id if grouped else None)
             if grouped and group_id is None:
                 group_id = cell.run_id
                 client.set_tag(cell.run_id, Tag.CELL_GROUP, group_id)
@@ -359,15 +359,14 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     return results
 
 
-def _start_run(client, exp_id: str, cell: Cell, sweep: tuple[str | None, str], group_id: str | None) -> None:
+def _start_run(client, exp_id: str, cell: Cell, parent: str | None, sweep_id: str, group_id: str | None) -> None:
     """Create the cell's run (RUNNING; sets `cell.run_id`) with its tags and params, as
-    `mlflow.start_run` + `mlflow.log_params` would; `sweep`: (parent run id or None, sweep id)."""
+    `mlflow.start_run` + `mlflow.log_params` would."""
     from mlflow.entities import Param
     from mlflow.tracking.context import registry as context_registry
     from mlflow.utils.mlflow_tags import MLFLOW_PARENT_RUN_ID, MLFLOW_RUN_NAME
 
     rc = cell.rc
-    parent, sweep_id = sweep
     tags = {
         Tag.KIND: "cell",
         Tag.RESUME_KEY: cell.key,

@@ -369,7 +369,7 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
                 if checked + len(pending) >= MAX_COMBINATIONS:
                     break
                 cfg = _compose_for_sweep(conf_dir, config_name, combo, multirun)
-                if multirun and first_job is not None and checked + len(pending) == 0:
+                if multirun and first_job is not None:  # once: the first job
                     first_job(cfg)
                     first_job = None
                 sweep_params = OmegaConf.select(cfg, "hydra.sweeper.params") if multirun else None

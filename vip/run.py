@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> None:
         # before the workers start, which inherit the environment then: the names of the files the
         # parent writes later, the cells' configs and the sweep's ids
         tracking.reserve_sweep_file(composed_cells.reserve())
-        return warm_workers.start(cfg.get("hydra"), cfg)
+        return warm_workers.start(cfg)
 
     def after_run() -> None:
         from vip import tracking  # lazy, as in warm

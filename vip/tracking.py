@@ -299,8 +299,6 @@ class SweepTracking(Callback):
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         run_id = os.environ.pop(PARENT_ENV, None)
         os.environ.pop(SWEEP_ENV, None)
-        if os.environ.get(SWEEP_FILE_ENV):
-            Path(os.environ.pop(SWEEP_FILE_ENV)).unlink(missing_ok=True)
         if run_id:
             client = MlflowClient()
             children = client.search_runs([client.get_run(run_id).info.experiment_id],

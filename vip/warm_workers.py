@@ -29,16 +29,15 @@ NETWORK_MODULES = ("torch", "stable_baselines3", "onnxruntime", "onnx", "torch.o
 
 def joblib_arguments(launcher: Mapping) -> dict | None:
     """The keyword arguments Hydra's joblib launcher passes to joblib.Parallel for this launcher
-    config (hydra_joblib_launcher._core.launch); None for another launcher or a single worker."""
+    config (hydra_joblib_launcher._core.launch); None for another launcher."""
     if launcher.get("_target_") != JOBLIB_LAUNCHER:
         return None
     from hydra_plugins.hydra_joblib_launcher._core import process_joblib_cfg  # lazy: only for a joblib sweep
-    from joblib import effective_n_jobs  # lazy, as above
 
     args = {k: v for k, v in launcher.items() if k != "_target_"}
     args["backend"] = "loky"
     process_joblib_cfg(args)
-    return args if effective_n_jobs(args.get("n_jobs", 1)) >= 2 else None
+    return args
 
 
 def _import(modules: Sequence[str]) -> int:
@@ -51,15 +50,13 @@ class Warm:
     """One import task per worker, dispatched at once. `wait()` (once the sweep has run) collects
     the workers' pids; `cancel()` (nothing will run) ends the workers at once."""
 
-    def __init__(self, arguments: dict, modules: Sequence[str]):
-        from joblib import Parallel, delayed, effective_n_jobs  # lazy, as in joblib_arguments
+    def __init__(self, arguments: dict, n_workers: int, modules: Sequence[str]):
+        from joblib import Parallel, delayed  # lazy, as in joblib_arguments
 
-        n = effective_n_jobs(arguments.get("n_jobs", 1))
         # a generator: joblib dispatches the tasks and returns at once (draining it must not be skipped:
         # closing it early would make joblib abort, and kill, the workers)
         self._results = Parallel(**arguments, return_as="generator_unordered")(
-            delayed(_import)(tuple(modules)) for _ in range(n))
-
+            delayed(_import)(tuple(modules)) for _ in range(n_workers))
         self.pids: list[int] = []
 
     def wait(self) -> list[int]:
@@ -79,12 +76,15 @@ class Warm:
             self._results.close()
 
 
-def start(hydra_cfg, job_cfg) -> Warm | None:
-    """Warm the launcher's workers for a sweep whose first composed job is `job_cfg` (`hydra_cfg`:
-    its `hydra` node); None where there is nothing to warm."""
-    launcher = hydra_cfg.get("launcher") if hydra_cfg is not None else None
+def start(job_cfg) -> Warm | None:
+    """Warm the launcher's workers for a sweep whose first job, composed with its `hydra` node, is
+    `job_cfg`; None where there is nothing to warm (another launcher, a single worker)."""
+    from joblib import effective_n_jobs  # lazy, as in joblib_arguments
+
+    launcher = (job_cfg.get("hydra") or {}).get("launcher")
     arguments = joblib_arguments(launcher) if launcher is not None else None
-    if arguments is None:
+    n_workers = effective_n_jobs(arguments.get("n_jobs", 1)) if arguments is not None else 0
+    if n_workers < 2:
         return None
     names_a_model = any("models:/" in repr(job_cfg.get(k)) for k in job_cfg if k != "hydra")
-    return Warm(arguments, CELL_MODULES + (NETWORK_MODULES if names_a_model else ()))
+    return Warm(arguments, n_workers, CELL_MODULES + (NETWORK_MODULES if names_a_model else ()))
