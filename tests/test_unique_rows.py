@@ -55,3 +55,37 @@ def test_rows_with_nan_take_numpy():
     want, got = reference(x), unique_rows(x)
     np.testing.assert_array_equal(got[0], want[0])
     np.testing.assert_array_equal(got[1], want[1])
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_rows_one_bit_apart_are_distinct(dtype):
+    x = np.ones((6, 4, 3), dtype=dtype)
+    words = x.view(np.uint32 if dtype is np.float32 else np.uint64)
+    for i in range(1, 6):
+        words[i, i % 4, i % 3] ^= 1  # the last bit of one value
+    assert unique_rows(x) is None and reference(x) is None
+    x[5] = x[1]
+    np.testing.assert_array_equal(unique_rows(x)[0], reference(x)[0])
+
+
+def test_colliding_hashes_leave_it_to_the_exact_search(monkeypatch):
+    """The hash only decides whether the exact search runs: all rows hashing alike changes nothing."""
+    from vip.sim import policy
+
+    monkeypatch.setattr(policy, "_HASH_WEIGHTS", np.zeros_like(policy._HASH_WEIGHTS))
+    rng = np.random.default_rng(3)
+    for repeat in (0.0, 0.5):
+        x = windows(rng, 40, 11, np.float32, repeat)
+        want, got = reference(x), unique_rows(x)
+        assert (want is None) == (got is None) == (repeat == 0.0)
+        if want is not None:
+            np.testing.assert_array_equal(got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_rows_wider_than_the_hash_take_the_exact_search():
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(5, 700, 3)).astype(np.float32)  # 2100 values per row
+    assert unique_rows(x) is None
+    x[4] = x[0]
+    np.testing.assert_array_equal(unique_rows(x)[0], reference(x)[0])

@@ -38,7 +38,10 @@ class TrialLog:
 
     @classmethod
     def empty(cls, n_trials: int, n_steps: int, dt_s: float, first_trial: int = 0) -> "TrialLog":
-        f = lambda dtype: np.zeros((n_trials, n_steps), dtype=dtype)  # noqa: E731
+        # time-major in memory (order F): the engine writes one step of every trial at a time, a
+        # contiguous column; in row-major order each such write touched one cache line per trial
+        # (~50× slower at the grid's 2000 rows)
+        f = lambda dtype: np.zeros((n_trials, n_steps), dtype=dtype, order="F")  # noqa: E731
         return cls(dt_s, f(float), f(float), f(float), f(np.int8), f(float), f(float), f(bool),
                    f(float), f(bool), f(bool), f(bool), first_trial)
 
