@@ -7,7 +7,12 @@ start a database, and pytest-timeout's `timeout` (pyproject) is sized for the fa
 """
 from __future__ import annotations
 
+import os
+import tempfile
+
 import pytest
+
+from vip.policies.onnx_cache import CACHE_ENV
 
 LONG_MARKERS = ("slow", "server")
 
@@ -49,5 +54,9 @@ class _FailOnSkip:
 
 
 def pytest_configure(config):
+    # the suite's exported ONNX graphs in a folder of its own (the processes it starts inherit it),
+    # not in the user's cache; a run that names one keeps it
+    if not os.environ.get(CACHE_ENV):
+        os.environ[CACHE_ENV] = tempfile.mkdtemp(prefix="vip-onnx-cache-")
     if config.getoption("--fail-on-skip"):
         config.pluginmanager.register(_FailOnSkip(), "vip-fail-on-skip")

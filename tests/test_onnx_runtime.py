@@ -370,3 +370,40 @@ def test_a_bad_runtime_is_one_line_and_exit_2(tmp_path, arg, expected):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("vip.run: error: " + expected), r.stderr
     assert not (tmp_path / "outputs").exists()
+
+
+def default_runtimes() -> Inference:
+    """conf/config.yaml's `inference` section: the runtimes a grid's networks run on."""
+    import yaml
+
+    from vip.config import CONF_DIR
+
+    section = yaml.safe_load(open(os.path.join(CONF_DIR, "config.yaml")))["inference"]
+    return Inference(runtime=section["runtime"], auto=section["auto"])
+
+
+@pytest.mark.parametrize("arch, window_s, activation", [
+    ("mlp", 0.2, None), ("rnn", 0.3, "tanh"), ("lstm", 0.2, None), ("gru", 0.3, None),
+])
+def test_a_twin_and_the_crash_gru_give_each_row_the_same_bits_in_any_batch(arch, window_s, activation):
+    """A sampling twin and the crash GRU on their default runtimes compute every row alone: which
+    other rows share a call (the cells of its group, a repeated window left out by unique_rows)
+    cannot change a row's numbers. (The DL assistants' mixture means do not have this property:
+    their last bits move with the batch, ~1e-7, which is why regrouping a sweep's cells by
+    anything but assistant moves their trials.)"""
+    settings = default_runtimes()
+    twin = DLPolicy(regressor(arch, "mixture", window_s, activation=activation), "twin", stochastic=True, spread=0.75)
+    twin.use_runtime(settings)
+    torch.manual_seed(0)
+    crash = GRUCrashPredictor(CrashGRU().eval())
+    crash.use_runtime(settings)
+    rng = np.random.default_rng(5)
+    x = rng.normal(0, 0.3, (400, twin.window_samples, 3)).astype(np.float32)
+    u, z = rng.uniform(size=400).astype(np.float32), rng.normal(size=400).astype(np.float32)
+    c = rng.normal(0, 0.3, (400, 50, 4)).astype(np.float32)
+    whole_twin, whole_crash = twin.net(x, u, z), crash.net(c)
+    for b in (1, 2, 5, 29, 64, 193, 330):
+        for _ in range(3):
+            i = np.sort(rng.choice(400, size=b, replace=False))
+            assert np.array_equal(twin.net(x[i], u[i], z[i]), whole_twin[i]), (arch, b)
+            assert np.array_equal(crash.net(c[i]), whole_crash[i]), b

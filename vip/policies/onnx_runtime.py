@@ -10,7 +10,8 @@ serves every batch the engine hands a policy (a cell's trials, a whole group's r
 `unroll=True` exports the program with its recurrent layers written out as time steps
 (vip.models.unrolled) instead of ONNX's fused recurrent ops: the `onnx_unrolled` runtime.
 
-One session per (loaded model, variant, form) per process: the registry builds each version once per
+The exported bytes are kept in the machine's export cache (vip.policies.onnx_cache), so later
+processes skip the export. One session per (loaded model, variant, form) per process: the registry builds each version once per
 process (vip.registry.load), and a sweep builds the same pilot for many cell groups. A session
 holds the weights as they were at export, so a module trained in place afterwards would keep
 its old session; vip.run exports only the registry's loaded models, which nothing trains.
@@ -24,6 +25,7 @@ from typing import Callable
 
 import numpy as np
 
+from vip.policies import onnx_cache
 from vip.policies.inference import UNROLLED
 
 try:
@@ -69,11 +71,36 @@ def export(program: Callable, example: tuple[np.ndarray, ...]) -> bytes:
 
 def session(program: Callable, example: tuple[np.ndarray, ...]) -> "ort.InferenceSession":
     """A fresh CPU session of `program` with the settings above (uncached: the benchmark's)."""
+    return _session(export(program, example))
+
+
+def _session(graph: bytes) -> "ort.InferenceSession":
     opts = ort.SessionOptions()
     opts.intra_op_num_threads = opts.inter_op_num_threads = 1
     opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
     opts.log_severity_level = 3  # errors only: the exporter's graphs draw harmless optimizer notes
-    return ort.InferenceSession(export(program, example), opts, providers=["CPUExecutionProvider"])
+    return ort.InferenceSession(graph, opts, providers=["CPUExecutionProvider"])
+
+
+def cached_session(program: Callable, example: tuple[np.ndarray, ...], unroll: bool) -> "ort.InferenceSession":
+    """A session of `program` (unrolled or not) from the machine's export cache
+    (vip.policies.onnx_cache), exporting and storing the graph on a miss."""
+    program.eval()  # the mode the export traces in, and so the one the key records
+    name = onnx_cache.key(program, example, UNROLLED if unroll else "onnx")
+    graph = onnx_cache.read(name)
+    if graph is not None:
+        try:
+            return _session(graph)
+        except Exception:  # noqa: BLE001 — an entry ONNX Runtime cannot load (truncated by a full disk, …)
+            onnx_cache.forget(name)
+    if unroll:
+        # lazy: vip.models imports torch, which this module leaves to the exporter's call
+        from vip.models.unrolled import unrolled
+
+        program = unrolled(program) or program  # a network without recurrent layers: as it is
+    graph = export(program, example)
+    onnx_cache.write(name, graph)
+    return _session(graph)
 
 
 def onnx_net(owner, variant: tuple, program: Callable, example: tuple[np.ndarray, ...],
@@ -83,10 +110,5 @@ def onnx_net(owner, variant: tuple, program: Callable, example: tuple[np.ndarray
     per_model = _SESSIONS.setdefault(owner, {})
     key = (*variant, "unrolled") if unroll else variant
     if key not in per_model:
-        if unroll:
-            # lazy: vip.models imports torch, which this module leaves to the exporter's call
-            from vip.models.unrolled import unrolled
-
-            program = unrolled(program) or program  # a network without recurrent layers: as it is
-        per_model[key] = session(program, example)
+        per_model[key] = cached_session(program, example, unroll)
     return OnnxNet(per_model[key], UNROLLED if unroll else "onnx")
