@@ -8,6 +8,7 @@ start a database, and pytest-timeout's `timeout` (pyproject) is sized for the fa
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 
 import pytest
@@ -57,6 +58,13 @@ def pytest_configure(config):
     # the suite's exported ONNX graphs in a folder of its own (the processes it starts inherit it),
     # not in the user's cache; a run that names one keeps it
     if not os.environ.get(CACHE_ENV):
-        os.environ[CACHE_ENV] = tempfile.mkdtemp(prefix="vip-onnx-cache-")
+        os.environ[CACHE_ENV] = config._vip_onnx_cache = tempfile.mkdtemp(prefix="vip-onnx-cache-")
     if config.getoption("--fail-on-skip"):
         config.pluginmanager.register(_FailOnSkip(), "vip-fail-on-skip")
+
+
+def pytest_unconfigure(config):
+    folder = getattr(config, "_vip_onnx_cache", None)
+    if folder:  # the suite's own export cache goes with the run
+        shutil.rmtree(folder, ignore_errors=True)
+        os.environ.pop(CACHE_ENV, None)
