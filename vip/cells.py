@@ -427,7 +427,7 @@ def _log_cell(client, run_id, cfg, container, log, frame, per_trial, agg, timing
         (tmp / "config.yaml").write_text(config_yaml(container))
         per_trial.to_csv(tmp / Artifact.PER_TRIAL)
         if tracking_cfg.get("log_trials", True):
-            log.save(tmp / Artifact.TRIAL_LOG)
+            log.save(tmp / Artifact.TRIAL_LOG, frame)
         if tracking_cfg.get("log_plots", True):
             from vip.plots import phase_plot  # lazy: matplotlib (~1 s), only for cells that plot
 

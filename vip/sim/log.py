@@ -85,11 +85,13 @@ class TrialLog:
             "crash": self.crash.ravel(),
         })
 
-    def save(self, path) -> None:
+    def save(self, path, frame: pd.DataFrame | None = None) -> None:
         """Compressed parquet (zstd) of `to_frame()`, without dictionary encoding: float columns
         barely repeat, so the dictionaries only cost time (a 30-trial log: 0.08 → 0.04 s, and
-        a fifth smaller)."""
-        self.to_frame().to_parquet(path, compression="zstd", index=False, use_dictionary=False)
+        a fifth smaller). `frame`: that frame, when the caller has made it already (a cell's
+        metrics are computed from it; making it again cost ~40 ms per 30-trial cell)."""
+        (self.to_frame() if frame is None else frame).to_parquet(path, compression="zstd", index=False,
+                                                                 use_dictionary=False)
 
 
 def load_frame(path) -> pd.DataFrame:
