@@ -89,7 +89,7 @@ class TrialLog:
         """Compressed parquet (zstd) of `to_frame()`, without dictionary encoding: float columns
         barely repeat, so the dictionaries only cost time (a 30-trial log: 0.08 → 0.04 s, and
         a fifth smaller). `frame`: that frame, when the caller has made it already (a cell's
-        metrics are computed from it; making it again cost ~40 ms per 30-trial cell)."""
+        metrics are computed from it; making it again costs ~7 ms per 30-trial cell)."""
         (self.to_frame() if frame is None else frame).to_parquet(path, compression="zstd", index=False,
                                                                  use_dictionary=False)
 
