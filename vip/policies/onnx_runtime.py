@@ -1,5 +1,5 @@
-"""A network's forward as an ONNX Runtime session: exported in memory when its policy is built
-for a cell, run on the CPU in fp32 with one intra-op and one inter-op thread, sequentially.
+"""A network's forward as an ONNX Runtime session: exported (or read from the export cache) when
+its policy is built for a cell, run on the CPU in fp32 with one intra-op and one inter-op thread, sequentially.
 
 Why these settings: they are the ones benchmarks/inference.py measured within 1e-6 of torch
 eager per call; one thread because each grid worker owns one core (vip.run sets torch to one
