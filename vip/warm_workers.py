@@ -79,11 +79,13 @@ class Warm:
 def start(job_cfg) -> Warm | None:
     """Warm the launcher's workers for a sweep whose first job, composed with its `hydra` node, is
     `job_cfg`; None where there is nothing to warm (another launcher, a single worker)."""
-    from joblib import effective_n_jobs  # lazy, as in joblib_arguments
-
     launcher = (job_cfg.get("hydra") or {}).get("launcher")
     arguments = joblib_arguments(launcher) if launcher is not None else None
-    n_workers = effective_n_jobs(arguments.get("n_jobs", 1)) if arguments is not None else 0
+    if arguments is None:
+        return None
+    from joblib import effective_n_jobs  # lazy, as in joblib_arguments
+
+    n_workers = effective_n_jobs(arguments.get("n_jobs", 1))
     if n_workers < 2:
         return None
     names_a_model = any("models:/" in repr(job_cfg.get(k)) for k in job_cfg if k != "hydra")

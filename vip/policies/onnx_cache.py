@@ -78,12 +78,16 @@ def key(program: Callable, example: tuple[np.ndarray, ...], form: str) -> str:
     return h.hexdigest()
 
 
+def _entry(name: str) -> Path | None:
+    root = cache_dir()
+    return None if root is None else root / f"{name}.onnx"
+
+
 def read(name: str) -> bytes | None:
     """The cached graph `name`, or None (no entry, or the cache off)."""
-    root = cache_dir()
-    path = None if root is None else root / f"{name}.onnx"
+    path = _entry(name)
     try:
-        return path.read_bytes() if path is not None else None
+        return None if path is None else path.read_bytes()
     except OSError:
         return None
 
@@ -91,27 +95,24 @@ def read(name: str) -> bytes | None:
 def write(name: str, graph: bytes) -> None:
     """Store `graph` as `name`, atomically; a cache that cannot be written is skipped silently
     (it only saves time)."""
-    root = cache_dir()
-    if root is None:
+    path = _entry(name)
+    if path is None:
         return
     try:
-        root.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=root, prefix=f".{name}.", suffix=".part")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{name}.", suffix=".part")
     except OSError:
         return
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(graph)
-        os.replace(tmp, root / f"{name}.onnx")
+        os.replace(tmp, path)
     except OSError:
         Path(tmp).unlink(missing_ok=True)
 
 
 def forget(name: str) -> None:
     """Remove an entry ONNX Runtime could not load."""
-    root = cache_dir()
-    if root is not None:
-        try:
-            (root / f"{name}.onnx").unlink()
-        except OSError:
-            pass
+    path = _entry(name)
+    if path is not None:
+        path.unlink(missing_ok=True)

@@ -1,5 +1,6 @@
 """A network's forward as an ONNX Runtime session: exported (or read from the export cache) when
-its policy is built for a cell, run on the CPU in fp32 with one intra-op and one inter-op thread, sequentially.
+its policy is built for a cell, run on the CPU in fp32 with one intra-op and one inter-op thread,
+sequentially.
 
 Why these settings: they are the ones benchmarks/inference.py measured within 1e-6 of torch
 eager per call; one thread because each grid worker owns one core (vip.run sets torch to one
@@ -11,8 +12,9 @@ serves every batch the engine hands a policy (a cell's trials, a whole group's r
 (vip.models.unrolled) instead of ONNX's fused recurrent ops: the `onnx_unrolled` runtime.
 
 The exported bytes are kept in the machine's export cache (vip.policies.onnx_cache), so later
-processes skip the export. One session per (loaded model, variant, form) per process: the registry builds each version once per
-process (vip.registry.load), and a sweep builds the same pilot for many cell groups. A session
+processes skip the export. One session per (loaded model, variant, form) per process: the
+registry builds each version once per process (vip.registry.load), and a sweep builds the same
+pilot for many cell groups. A session
 holds the weights as they were at export, so a module trained in place afterwards would keep
 its old session; vip.run exports only the registry's loaded models, which nothing trains.
 """
