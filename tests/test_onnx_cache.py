@@ -91,3 +91,29 @@ def test_an_entry_onnx_runtime_cannot_load_is_exported_again(cache):
     s = onnx_runtime.cached_session(m, ex, False)
     assert s.run(None, {"x0": ex[0]})[0].shape == (3,)
     assert (cache / f"{name}.onnx").read_bytes() != b"truncated"
+
+
+def test_a_process_reading_cached_graphs_never_imports_the_exporter(cache):
+    """The grid's workers do not import onnx or torch.onnx (~1.5 s of CPU each) when every graph
+    is in the cache: a first process exports (and imports the exporter), a second only reads."""
+    import subprocess
+    import sys
+    import textwrap
+
+    code = textwrap.dedent("""
+        import sys, numpy as np, torch
+        from vip.models.crash_gru import CrashGRU
+        from vip.policies import onnx_runtime
+        torch.manual_seed(0)
+        m = CrashGRU().eval()
+        x = np.random.default_rng(0).normal(size=(3, 50, 4)).astype(np.float32)
+        s = onnx_runtime.cached_session(m, (x,), False)
+        assert s.run(None, {"x0": x})[0].shape == (3,)
+        print(sorted(n for n in ("onnx", "torch.onnx") if n in sys.modules))
+    """)
+    env = {**__import__("os").environ, onnx_cache.CACHE_ENV: str(cache)}
+    runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+            for _ in range(2)]
+    assert runs[0].stdout.strip() == "['onnx', 'torch.onnx']"  # the miss exported
+    assert runs[1].stdout.strip() == "[]", runs[1].stdout  # the hit only read the cache
+    assert len(list(cache.glob("*.onnx"))) == 1

@@ -3,7 +3,7 @@
 Why: before Hydra launches a sweep, its parent composes and validates every cell and checks the
 models it names (~10 s for the grid); only then does Hydra's joblib launcher start its loky
 workers, and each imports mlflow, pandas and scipy (vip.cells) and, for a sweep of networks,
-torch, SB3, ONNX Runtime and the exporter (~10 s in all) before its first cell. joblib reuses a
+torch, SB3 and ONNX Runtime (~6 s in all) before its first cell. joblib reuses a
 loky executor whose arguments are equal (joblib.executor.get_memmapping_executor), so a Parallel
 call made early with the launcher's own arguments, built as the launcher builds them, starts the
 very workers Hydra's call then uses, and their imports overlap the parent's checks.
@@ -22,8 +22,10 @@ from typing import Mapping, Sequence
 
 JOBLIB_LAUNCHER = "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher"
 CELL_MODULES = ("vip.cells",)  # what every job of vip.run imports
-# what a job building networks imports: the torch, SB3 and ONNX Runtime paths of vip.policies
-NETWORK_MODULES = ("torch", "stable_baselines3", "onnxruntime", "onnx", "torch.onnx", "vip.policies.rl",
+# what a job building networks imports: the torch, SB3 and ONNX Runtime paths of vip.policies. Not
+# the exporter (onnx, torch.onnx: ~1.5 s of CPU per worker, while the parent's checks share the
+# cores): a job imports it only where a graph is not in the export cache (vip.policies.onnx_cache)
+NETWORK_MODULES = ("torch", "stable_baselines3", "onnxruntime", "vip.policies.rl",
                    "vip.policies.dl", "vip.policies.crash", "vip.policies.onnx_runtime")
 
 

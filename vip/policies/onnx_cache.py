@@ -44,8 +44,11 @@ def cache_dir() -> Path | None:
 
 @cache
 def _code_fingerprint() -> bytes:
-    """The package's sources and the exporter's libraries' versions (once per process)."""
-    import onnx
+    """The package's sources and the exporter's libraries' versions (once per process). onnx's
+    version is read from its metadata: importing it costs ~1.5 s of CPU (its ml_dtypes), which a
+    process that only reads cached graphs never needs."""
+    from importlib.metadata import version
+
     import torch
 
     h = hashlib.sha256()
@@ -53,7 +56,7 @@ def _code_fingerprint() -> bytes:
     for path in sorted(root.rglob("*.py")):
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
-    h.update(f"torch {torch.__version__} onnx {onnx.__version__}".encode())
+    h.update(f"torch {torch.__version__} onnx {version('onnx')}".encode())
     return h.digest()
 
 
