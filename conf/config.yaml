@@ -14,6 +14,7 @@ defaults:
   - _self_
   - experiment: null           # experiments/*.yaml (`experiment=digital_twins`)
   - override hydra/launcher: joblib2   # joblib, 2 workers; hydra/launcher=local|slurm for submitit
+  - override hydra/sweeper: vip        # the basic sweeper's product + hydra.sweeper.split_last (hydra_plugins/vip_sweeper)
   - override hydra/help: run            # python -m vip.run --help (conf/hydra/help/run.yaml)
 
 # Rerun a cell even if the store already holds a FINISHED run with the same resume key.

@@ -8,6 +8,7 @@ defaults:
   - _self_
   - experiment: null
   - override hydra/launcher: joblib2   # joblib, 2 workers; hydra/launcher=local|slurm for submitit
+  - override hydra/sweeper: vip        # the basic sweeper, without composing every job again (hydra_plugins/vip_sweeper)
   - override hydra/help: train          # python -m vip.train --help (conf/hydra/help/train.yaml)
 
 profile: quick                 # quick: minutes, for CI and trying things out; paper: the study's budgets

@@ -34,7 +34,13 @@ assistants: [none, sac, ddpg, sac_bc, ddpg_bc, sac_airl, mlp_gmb_0, lstm_g_0.2, 
 # per-rule sweep from the grid's end in a fresh-clone reproduction), the MARS twins' group running
 # 30 % longer than the VIP twins'; and torch networks' last-bit batch-size differences move the
 # trials of 386 of the 594 cells (crash counts of 140), so the README's figures are this layout's.
+# The last rule's cells run as 2 jobs, its assistants dealt to them in turn (hydra_plugins/vip_sweeper):
+# 11 alike jobs on 2 workers left one worker idle for the whole last job; 12 jobs end together. The
+# same cells, every metric bit for bit the same (each assistant sees the rows it saw; on the default
+# runtimes the twins and the crash GRU give each row the same bits in any batch); the layout is this
+# file's, so one worker or two give the same numbers.
 hydra:
   sweeper:
+    split_last: 2
     params:
       response: immediate,lagged_0.1,lagged_0.2,lagged_0.4,onset_0.1,onset_0.2,onset_0.4,ref_60,ref_20,accept_0.5,accept_1.0

@@ -26,6 +26,7 @@ from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from hydra_plugins.vip_sweeper import vip_sweeper
 from vip import compose_by_parts
 from vip.config import ConfigError, group_cells
 
@@ -369,6 +370,8 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
                 if checked + len(pending) >= MAX_COMBINATIONS:
                     break
                 cfg = _compose_for_sweep(conf_dir, config_name, combo, multirun)
+                if multirun:
+                    vip_sweeper.check(OmegaConf.select(cfg, "hydra.sweeper"))
                 if multirun and first_job is not None:  # once: the first job
                     first_job(cfg)
                     first_job = None

@@ -23,6 +23,7 @@ from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from vip.group_keys import GROUP_KEYS
 from vip.policies.inference import ARCHITECTURES, PER_NETWORK, RUNTIMES, Inference
 from vip.sim.coperf import ASSISTANT_EVALUATE
 from vip.sim.engine import TrialParams
@@ -241,8 +242,6 @@ def check_builder(section: Mapping, role: str) -> None:
             raise _role_error(role, e) from None
 
 
-# config group → the key listing its options (a cell group's cells: their product, in this order)
-GROUP_KEYS = {"pilot": "pilots", "assistant": "assistants", "response": "responses"}
 EXAMPLES = {"pilot": "pd,human_good", "assistant": "none,pd", "response": "lagged_0.4,ref_60"}
 
 
