@@ -39,6 +39,14 @@ def test_bad_input_gives_one_line_and_no_run(tmp_path, arg, expected):
     assert not (tmp_path / "outputs").exists()  # nothing started, nothing half-written
 
 
+def test_two_of_hydras_modes_are_one_line_and_exit_2(tmp_path):
+    r = vip_run(tmp_path, "-m", "assistant=none,pd", "--cfg", "job")
+    assert r.returncode == 2
+    assert r.stderr.strip() == ("vip.run: error: --multirun and --cfg cannot be given together: Hydra runs only "
+                                "one of --run, --multirun, --cfg, --info and --shell-completion")
+    assert not (tmp_path / "outputs").exists()
+
+
 def test_sweep_six_cells_two_workers_then_one_worker_identical(tmp_path):
     args = ["-m", "pilot=pd", "assistant=none,pd", "trial.seed=0,1,2", "trial.duration_s=5"]
     r = vip_run(tmp_path, *args)

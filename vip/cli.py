@@ -57,6 +57,11 @@ CellsOf = Callable[[object, list[str]], Sequence[tuple[str, list[str]]] | None]
 
 
 HELP_FLAGS = ("--help", "-h")
+# Hydra's modes, each flag with its long name: it runs one of them, and two are its ValueError
+# with a traceback, so the command line is checked first
+MODE_FLAGS = {"--run": "--run", "-r": "--run", "--multirun": "--multirun", "-m": "--multirun",
+              "--cfg": "--cfg", "-c": "--cfg", "--info": "--info", "-i": "--info",
+              "--shell-completion": "--shell-completion", "-sc": "--shell-completion"}
 HYDRA_FOOTER = ("Any key: key=value (a sweep: -m key=a,b). The composed config: --cfg job. "
                 "Hydra's own flags: --hydra-help.")
 
@@ -142,6 +147,10 @@ def run_app(prog: str, conf_dir: str, config_name: str, hydra_main: Callable[[],
     A multirun says how many cells it checked, and how long that took."""
     argv = sys.argv[1:] if argv is None else argv
     argv = [a.replace("+experiment=", "experiment=", 1) if a.startswith("+experiment=") else a for a in argv]
+    modes = list(dict.fromkeys(MODE_FLAGS[a] for a in argv if a in MODE_FLAGS))
+    if len(modes) > 1:
+        fail(prog, f"{' and '.join(modes)} cannot be given together: Hydra runs only one of --run, --multirun, "
+                   "--cfg, --info and --shell-completion")
     if any(a in HELP_FLAGS for a in argv):  # help only: nothing is validated, loaded or contacted
         if not _composes(conf_dir, config_name, split_args(argv)[0]):
             print(app_help(sys.modules[hydra_main.__module__].__doc__ or prog, conf_dir, config_name))
