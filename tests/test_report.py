@@ -161,6 +161,19 @@ def test_compare_to_a_folder_without_a_report_is_one_line(store, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_an_out_dir_that_cannot_be_created_is_one_line(store, tmp_path):
+    (tmp_path / "a_file").write_text("")
+    r = run(store, "vip.report", "tracking.experiment=smoke", f"out_dir={tmp_path / 'a_file' / 'reports'}")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert r.stderr.startswith("vip.report: error: out_dir=") and "the folder cannot be created" in r.stderr
+
+
+def test_a_store_without_cells_leaves_no_report_folder(tmp_path):
+    r = run(tmp_path, "vip.report", f"out_dir={tmp_path / 'reports'}")
+    assert r.returncode != 0 and "holds no FINISHED cell runs" in r.stderr
+    assert not (tmp_path / "reports").exists()
+
+
 def test_a_retrained_assistant_supersedes_its_older_cells(tmp_path):
     """Cells of a retrained model (new resume keys, same pilot × assistant × rule) replace the old
     ones in the report instead of standing beside them."""

@@ -323,10 +323,13 @@ def build(cfg: dict) -> dict:
     tracking.prepare_store(cfg["tracking"])
     compare_to = cfg.get("compare_to")
     out = Path(cfg["out_dir"])
-    out.mkdir(parents=True, exist_ok=True)
     cells = cell_runs(cfg["tracking"].get("experiment", "vip"), cfg.get("filter") or "")
     if cells.empty:
         raise SystemExit("vip.report: error: the store holds no FINISHED cell runs; run cells first (make grid)")
+    try:  # after the store's check, so a store without cells leaves no empty report folder
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        fail("vip.report", f"out_dir={str(out)!r} is invalid: the folder cannot be created ({e.strerror})")
     cells, note = one_rule(cells)
     if note:
         print(f"[vip] report: {note}")
