@@ -97,6 +97,24 @@ def test_command_line_quick_run(tmp_path):
     assert loaders.load_proficiency(tmp_path / "mars" / "overall_proficiency.csv").size == 6
 
 
+@pytest.mark.parametrize("arg, expected", [
+    ("size=bogus", "vip.data.generate: error: size='bogus' is invalid: expected one of full, quick"),
+    ("out_dir={file}/data", "vip.data.generate: error: out_dir='{file}/data' is invalid: Not a directory: {file}/data"),
+])
+def test_a_bad_size_or_out_dir_is_one_line_and_exit_2(tmp_path, arg, expected):
+    (tmp_path / "a_file").write_text("")
+    file = tmp_path / "a_file"
+    r = subprocess.run([sys.executable, "-m", "vip.data.generate", "size=quick", arg.format(file=file)],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip() == expected.format(file=file), r.stderr[-2000:]
+
+
+def test_the_proficiency_command_names_a_missing_file_in_one_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "vip.data.proficiency", str(tmp_path / "none.csv"), "p.csv"],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip() == f"vip.data.proficiency: error: {tmp_path / 'none.csv'}: file not found"
+
+
 def test_people_follow_the_real_ids():
     people = generate.mars_people()
     assert len(people) == 34

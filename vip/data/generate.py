@@ -284,7 +284,15 @@ def generate(cfg) -> dict:
 
 @hydra.main(version_base=None, config_path="../../conf", config_name="generate")
 def main(cfg: DictConfig) -> None:
-    out = generate(cfg)
+    from vip.cli import fail  # lazy: the command line's error path only (vip.cli loads the cell configs)
+
+    if cfg.size not in cfg.sizes:
+        fail("vip.data.generate", f"size={cfg.size!r} is invalid: expected one of {', '.join(cfg.sizes)}")
+    try:
+        Path(cfg.out_dir).mkdir(parents=True, exist_ok=True)  # before minutes of simulation, not after
+        out = generate(cfg)
+    except OSError as e:
+        fail("vip.data.generate", f"out_dir={str(cfg.out_dir)!r} is invalid: {e.strerror}: {e.filename}")
     for name in ("mars", "vip"):
         r = out[name]
         print(f"{name}: {r['data']} ({r['trials']} trials, {r['crashes']} crashes), {r['proficiency']}")

@@ -139,10 +139,15 @@ def main(argv=None) -> None:
     ap.add_argument("--rate-hz", type=float, default=50.0)
     ap.add_argument("--format", default=None)
     args = ap.parse_args(argv)
-    frame = loaders.load(args.data, fmt=args.format)
+    try:
+        frame = loaders.load(args.data, fmt=args.format)
+        truth = loaders.load_proficiency(args.proficiency)
+    except loaders.DataError as e:
+        from vip.cli import fail  # lazy: the error path only (vip.cli loads the cell configs)
+
+        fail("vip.data.proficiency", str(e))
     feats = person_features(frame, args.rate_hz)
     pred = label(feats)
-    truth = loaders.load_proficiency(args.proficiency)
     print(pd.concat([feats.round(2), pred, truth.reindex(feats.index).rename("file")], axis=1).to_string())
     print(f"ARI = {agreement(pred, truth):.3f}")
 
