@@ -99,9 +99,8 @@ def test_command_line_quick_run(tmp_path):
 
 @pytest.mark.parametrize("arg, expected", [
     ("size=bogus", "vip.data.generate: error: size='bogus' is invalid: expected one of full, quick"),
-    ("out_dir={file}/data", "vip.data.generate: error: out_dir='{file}/data' is invalid: Not a directory: {file}/data"),
 ])
-def test_a_bad_size_or_out_dir_is_one_line_and_exit_2(tmp_path, arg, expected):
+def test_a_bad_size_is_one_line_and_exit_2(tmp_path, arg, expected):  # a bad out_dir: tests/test_entry_points.py
     (tmp_path / "a_file").write_text("")
     file = tmp_path / "a_file"
     r = subprocess.run([sys.executable, "-m", "vip.data.generate", "size=quick", arg.format(file=file)],

@@ -121,3 +121,15 @@ def test_an_unreachable_registry_is_not_a_missing_model(tmp_path, monkeypatch):
     finally:
         mlflow.set_registry_uri("")
         mlflow.set_tracking_uri("")
+
+
+@pytest.mark.parametrize("module, args, message", [
+    ("vip.server", ["start", "--root", "{file}/x"], "vip.server: error: --root '{file}/x' is invalid: Not a directory: {file}/x"),
+    ("vip.data.generate", ["size=quick", "out_dir={file}/x"],
+     "vip.data.generate: error: out_dir='{file}/x' is invalid: Not a directory: {file}/x"),
+])
+def test_an_output_folder_that_cannot_be_created_is_one_line(tmp_path, module, args, message):
+    file = tmp_path / "a_file"
+    file.write_text("")
+    r = run(tmp_path, module, *(a.format(file=file) for a in args))
+    assert r.returncode == 2 and r.stderr.strip() == message.format(file=file), r.stderr[-2000:]

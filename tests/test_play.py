@@ -265,6 +265,7 @@ def test_command_line_rejects_a_zero_time_scale_in_one_line(tmp_path):
 @pytest.mark.parametrize("override, message", [
     ("execute=lagging", "execute='lagging' is invalid: expected one of human, lagged, onset, ref"),
     ("follow.acceptance_prob=1.5", "follow.acceptance_prob=1.5 is invalid: expected a probability in [0, 1]"),
+    ("bogus=1", "bogus is not a known key"),  # composed before anything starts (vip.cli.run_app)
 ])
 def test_command_line_rejects_a_bad_executed_action_rule_in_one_line(tmp_path, override, message):
     import subprocess

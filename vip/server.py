@@ -309,6 +309,11 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     try:
         if a.cmd == "start":
+            try:
+                Path(a.root).mkdir(parents=True, exist_ok=True)
+            except OSError as e:  # before PostgreSQL starts: nothing to stop
+                print(f"vip.server: error: --root {a.root!r} is invalid: {e.strerror}: {e.filename}", file=sys.stderr)
+                return 2
             st = start(a.root, a.port)
             print(f"MLflow tracking server: {st.uri}  (PostgreSQL on 127.0.0.1:{st.pg_port}, artifacts in "
                   f"{st.artifacts}; started in {st.startup_s['total']:.1f} s: PostgreSQL "

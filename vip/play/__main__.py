@@ -6,6 +6,7 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
+from vip.cli import run_app
 from vip.config import CONF_DIR, ConfigError, to_container
 from vip.play.app import play
 from vip.play.realtime import SessionInterrupted
@@ -26,5 +27,11 @@ def _main(cfg: DictConfig):
         sys.exit(2)
 
 
+def main(argv: list[str] | None = None) -> None:
+    """The command line, composed before anything starts (vip.cli.run_app): a wrong key or option is
+    one line and exit 2, as in the other commands."""
+    run_app("vip.play", CONF_DIR, "play", _main, lambda cfg: cfg, argv, cells=None)
+
+
 if __name__ == "__main__":
-    _main()
+    main()
