@@ -6,25 +6,21 @@ joblib launcher and with `hydra/launcher=local` (submitit's local executor: one 
 import os
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
 from mlflow.tracking import MlflowClient
 
+from tests.sweeps import sweep as run_sweep
+
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
-ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "0"}
 SWEEP = ["-m", "experiment=smoke", "trial.seed=0,1", "trial.duration_s=5",
          "tracking.log_plots=false", "tracking.log_trials=false"]
 SUBMITIT = ["hydra/launcher=local"]
 
 
 def sweep(cwd: Path, *extra: str) -> subprocess.CompletedProcess:
-    cwd.mkdir(parents=True, exist_ok=True)
-    r = subprocess.run([sys.executable, "-m", "vip.run", *SWEEP, *extra], cwd=cwd, env=ENV,
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return r
+    return run_sweep(cwd, *SWEEP, *extra)
 
 
 def per_trial_by_key(cwd: Path) -> dict[str, pd.DataFrame]:

@@ -1,6 +1,5 @@
 """vip's sweeper (hydra_plugins/vip_sweeper): the basic sweeper's jobs, the last cell group split
 by assistant when `hydra.sweeper.split_last` says so, with the same cells and the same numbers."""
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -9,8 +8,8 @@ import pandas as pd
 from mlflow.tracking import MlflowClient
 
 from hydra_plugins.vip_sweeper.vip_sweeper import split_job
-
-ENV = {**os.environ, "MLFLOW_DISABLE_TELEMETRY": "true", "HYDRA_FULL_ERROR": "0"}
+from tests.sweeps import ENV
+from tests.sweeps import sweep as run_sweep
 # 3 rules × (solo, PD assistant), PD pilot: 3 cell groups of 2 cells; numpy policies only
 SWEEP = ["-m", "pilot=pd", "response=immediate,lagged_0.1,ref_60", "assistants=[none,pd]",
          "trial.duration_s=4", "tracking.log_plots=false", "tracking.log_trials=false"]
@@ -29,11 +28,7 @@ def test_a_job_is_split_by_dealing_its_assistants_in_turn():
 
 
 def sweep(cwd: Path, *extra: str) -> subprocess.CompletedProcess:
-    cwd.mkdir(parents=True, exist_ok=True)
-    r = subprocess.run([sys.executable, "-m", "vip.run", *SWEEP, *extra], cwd=cwd, env=ENV,
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return r
+    return run_sweep(cwd, *SWEEP, *extra)
 
 
 def cells(cwd: Path) -> dict[str, tuple[str, pd.DataFrame]]:
