@@ -75,11 +75,15 @@ reproduce: setup data models pilots grid sensitivity report ## the main job end 
 
 # optional: pdflatex (apt-get install -y texlive-latex-base texlive-latex-recommended) lets the report
 # tests compile the .tex tables; without it those tests skip
-test: setup ## the fast test suite
-	$(PY) -m pytest -q
+# the suite's modules spread over one process per core (pytest-xdist), each module whole in one
+# process (--dist loadfile: a module's tests share its fixtures and run in their order)
+PARALLEL_TESTS := -n auto --dist loadfile
+
+test: setup ## the fast test suite, one process per core
+	$(PY) -m pytest -q $(PARALLEL_TESTS)
 
 test-slow: setup ## the slow tests too (training at real budgets, full sweeps)
-	$(PY) -m pytest -q -m "slow or not slow"
+	$(PY) -m pytest -q $(PARALLEL_TESTS) -m "slow or not slow"
 
 test-server: setup ## the tracking-server test (needs PostgreSQL: apt-get install -y postgresql); a skip fails
 	$(PY) -m pytest -q -rs --fail-on-skip -m server tests/test_scale_out.py

@@ -1,14 +1,21 @@
-"""Suite-wide options: the per-test timeout of slow and server tests, and `--fail-on-skip`.
+"""Suite-wide options: the per-test timeout of slow and server tests, `--fail-on-skip`, and
+MLflow's process-wide store addresses put back after every test module.
 
 Why `--fail-on-skip`: a test that skips itself when its service is missing (the PostgreSQL
 tracking-server test) would otherwise leave a green run that tested nothing; CI passes it so a
-skip fails the run. Why a longer timeout for `slow`/`server` tests: they train at real budgets or
+skip fails the run. Why put the addresses back: `mlflow.set_tracking_uri` / `set_registry_uri`
+(vip.tracking calls them) also set MLFLOW_TRACKING_URI / MLFLOW_REGISTRY_URI, which resetting the
+URI to "" leaves behind, so a module's in-process tests would read the store of whichever module
+the process ran before (`make test` spreads the modules over two processes, so that order is
+not fixed). Per module, not per test: a module's tests run in their order, and some use the
+store an earlier one set. Why a longer timeout for `slow`/`server` tests: they train at real budgets or
 start a database, and pytest-timeout's `timeout` (pyproject) is sized for the fast suite.
 """
 from __future__ import annotations
 
 import os
 import shutil
+import sys
 import tempfile
 
 import pytest
@@ -16,7 +23,36 @@ import pytest
 from vip.policies.onnx_cache import CACHE_ENV
 
 LONG_MARKERS = ("slow", "server")
+MLFLOW_URI_ENV = ("MLFLOW_TRACKING_URI", "MLFLOW_REGISTRY_URI")
 
+
+def _mlflow_addresses() -> tuple:
+    """The environment's and (if mlflow is imported) mlflow's own tracking and registry URIs."""
+    tracking_mod = sys.modules.get("mlflow.tracking._tracking_service.utils")
+    registry_mod = sys.modules.get("mlflow.tracking._model_registry.utils")
+    return ({k: os.environ.get(k) for k in MLFLOW_URI_ENV},
+            getattr(tracking_mod, "_tracking_uri", None), getattr(registry_mod, "_registry_uri", None))
+
+
+def _put_back(saved: tuple) -> None:
+    env, tracking_uri, registry_uri = saved
+    if "mlflow" in sys.modules:
+        import mlflow
+
+        mlflow.set_tracking_uri(tracking_uri)  # None unsets it (and its variable)
+        mlflow.set_registry_uri(registry_uri)
+    for k, v in env.items():  # the setters above write the variables: the saved values win
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _mlflow_addresses_per_module():
+    saved = _mlflow_addresses()
+    yield
+    _put_back(saved)
 
 def pytest_addoption(parser):
     parser.addoption("--fail-on-skip", action="store_true",

@@ -165,3 +165,32 @@ def test_a_sweep_whose_checks_fail_ends_the_workers_it_started(tmp_path, monkeyp
         time.sleep(0.1)
     assert not any(p.is_alive() for p in processes)
     assert not composed_cells._folder and not (tmp_path / "outputs").exists()
+
+
+def test_after_a_cancel_an_error_of_lokys_manager_thread_is_not_printed(tmp_path):
+    """A cancelled warm-up (the checks failed) can leave loky's manager thread raising a KeyError
+    for a withdrawn task while the command ends; that traceback would follow the one-line error.
+    Real workers, cancelled; then an exception in a thread of the manager's name is not printed
+    and one in any other thread still is."""
+    import sys
+    import textwrap
+
+    script = textwrap.dedent("""
+        import threading
+        from vip import warm_workers
+
+        handle = warm_workers.Warm({"n_jobs": 2, "backend": "loky"}, 2, ("json",))
+        handle.cancel()
+
+        def fail(message):
+            raise RuntimeError(message)
+
+        for name, message in ((warm_workers.LOKY_MANAGER_THREAD, "from the manager"), ("other", "from another")):
+            t = threading.Thread(target=fail, args=(message,), name=name)
+            t.start()
+            t.join()
+    """)
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "from the manager" not in r.stderr
+    assert "Exception in thread other" in r.stderr and "RuntimeError: from another" in r.stderr

@@ -129,8 +129,10 @@ def test_every_readme_command_has_a_test():
 
 def test_the_test_runners_run_what_the_readme_says():
     make = (ROOT / "Makefile").read_text()
-    assert re.search(r"^test: setup.*\n\t\$\(PY\) -m pytest -q\s*$", make, re.M)
-    assert re.search(r"^test-slow: setup.*\n\t\$\(PY\) -m pytest -q -m \"slow or not slow\"", make, re.M)
+    assert re.search(r"^PARALLEL_TESTS := -n auto --dist loadfile\s*$", make, re.M)  # one process per core
+    assert re.search(r"^test: setup.*\n\t\$\(PY\) -m pytest -q \$\(PARALLEL_TESTS\)\s*$", make, re.M)
+    assert re.search(r"^test-slow: setup.*\n\t\$\(PY\) -m pytest -q \$\(PARALLEL_TESTS\) -m \"slow or not slow\"",
+                     make, re.M)
     assert "make test\n" in (ROOT / ".ci" / "run").read_text()
     assert "make test-server" in (ROOT / ".ci" / "run").read_text()
 

@@ -97,3 +97,35 @@ def test_the_timeout_stops_a_hung_test(pytester):
     r = pytester.runpytest_subprocess()
     r.assert_outcomes(failed=1)
     r.stdout.fnmatch_lines(["*Timeout*"])
+
+
+def test_a_modules_mlflow_store_addresses_do_not_reach_the_next_module(pytester):
+    """What vip.tracking sets (mlflow's URIs and their environment variables) in one module's
+    tests is gone in the next module, in the same process, even after resetting them to ""."""
+    pytester.makeconftest(CONFTEST)
+    pytester.makeini(INI)
+    pytester.makepyfile(
+        test_a_sets="""
+        import os
+        import mlflow
+
+        def test_sets(tmp_path):
+            mlflow.set_tracking_uri(f"sqlite:///{tmp_path}/a.db")
+            mlflow.set_registry_uri(f"sqlite:///{tmp_path}/a.db")
+            mlflow.set_registry_uri("")  # what a test's clean-up does: the variable stays
+
+        def test_a_later_test_of_the_module_still_sees_it():
+            assert "a.db" in os.environ["MLFLOW_REGISTRY_URI"]
+            assert "a.db" in mlflow.get_tracking_uri()
+        """,
+        test_b_reads="""
+        import os
+        import mlflow
+
+        def test_reads():
+            assert "MLFLOW_REGISTRY_URI" not in os.environ
+            assert "MLFLOW_TRACKING_URI" not in os.environ
+            assert "a.db" not in mlflow.get_registry_uri()
+            assert "a.db" not in mlflow.get_tracking_uri()
+        """)
+    pytester.runpytest().assert_outcomes(passed=3)

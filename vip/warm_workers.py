@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import threading
 import warnings
 from typing import Mapping, Sequence
 
@@ -72,10 +73,32 @@ class Warm:
 
     def cancel(self) -> None:
         """Close the tasks' generator: joblib aborts it and kills its workers (loky's terminate),
-        quietly (its warning about cancelled tasks would follow the command's one-line error)."""
+        quietly: its warning about cancelled tasks, and the KeyError its manager thread can raise
+        when a task is withdrawn while that thread is queueing it (seen on a loaded machine),
+        would follow the command's one-line error. The command is ending: nothing else runs in
+        that executor."""
+        quiet_manager_thread()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             self._results.close()
+
+
+LOKY_MANAGER_THREAD = "ExecutorManagerThread"  # the name loky's executor gives its manager thread
+
+
+def quiet_manager_thread() -> None:
+    """From now on, an exception ending loky's manager thread is not printed (other threads'
+    still are, through the hook that was in place)."""
+    previous = threading.excepthook
+    if getattr(previous, "_vip_quiet_manager", False):
+        return
+
+    def hook(args):
+        if args.thread is None or args.thread.name != LOKY_MANAGER_THREAD:
+            previous(args)
+
+    hook._vip_quiet_manager = True
+    threading.excepthook = hook
 
 
 def start(job_cfg) -> Warm | None:
