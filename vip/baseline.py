@@ -72,6 +72,21 @@ def finished_solo(experiment_id: str, baseline_key: str) -> tuple[str, pd.DataFr
     return runs[0].info.run_id, read_per_trial(client, runs[0].info.run_id, runs[0].info.artifact_uri)
 
 
+def solo_to_copy(experiment_id: str, solo_key: str) -> tuple[str, pd.DataFrame] | None:
+    """(run id, per-trial metrics) of the newest FINISHED solo run with this rule-free key
+    (vip.cells.solo_key) — another pilot-response rule's solo cell of the same pilot and trials,
+    whose numbers are this one's — or None."""
+    client = MlflowClient()
+    runs = client.search_runs([experiment_id], filter_string=f"{where(Tag.SOLO_KEY, solo_key)} "
+                                                             "and attributes.status = 'FINISHED'",
+                              order_by=["attributes.start_time DESC"], max_results=1)
+    if not runs:
+        return None
+    run = runs[0]
+    origin = run.data.tags.get(Tag.SOLO_COPY_OF, run.info.run_id)  # a copy names the run it copied
+    return origin, read_per_trial(client, run.info.run_id, run.info.artifact_uri)
+
+
 def fill_differences(experiment_id: str, baseline_key: str) -> int:
     """Log differences onto every FINISHED assisted run of this baseline that lacks them.
 

@@ -25,7 +25,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from vip import composed_cells, metrics, registry, tracking
-from vip.baseline import SOLO, difference_metrics, fill_differences, finished_solo
+from vip.baseline import SOLO, difference_metrics, fill_differences, finished_solo, solo_to_copy
 from vip.cli import fail
 from vip.config import (CONF_DIR, RunConfig, build_policy, config_yaml, cell_overrides, group_choices, group_members,
                         to_container, validate)
@@ -34,6 +34,7 @@ from vip.models.threads import one_torch_thread
 from vip.policies.inference import REFERENCE
 from vip.registry import parse, resolved_models
 from vip.sensitivity import rule_label
+from vip.sim.coperf import RULE_FIELDS
 from vip.sim.engine import CrashGate, simulate_cells
 
 MODEL_ROLES = ("pilot", "assistant", "crash_predictor")  # the config sections that may name a registered model
@@ -88,6 +89,14 @@ def baseline_key(semantic: dict) -> str:
     """Cells sharing physics, trial parameters and pilot (and a runtime other than torch) pair
     trial by trial with one solo baseline."""
     return tracking.resume_key({k: semantic[k] for k in ("physics", "trial", "pilot", "inference") if k in semantic})
+
+
+def solo_key(semantic: dict) -> str:
+    """A solo cell's resume key without the pilot-response rule (`RULE_FIELDS`, which a solo row
+    never reads): the solo cells of one pilot under different rules share it, and their numbers
+    are the same, so a sweep over rules simulates each solo once (`run_cells`)."""
+    trial = {k: v for k, v in semantic["trial"].items() if k not in RULE_FIELDS}
+    return tracking.resume_key({**semantic, "trial": trial})
 
 
 def build_cell(rc: RunConfig):
@@ -189,6 +198,7 @@ class Cell:
     name: str
     run_id: str | None = None
     models: dict = field(default_factory=dict)  # role → the registered version its `models:/` reference names now
+    solo_key: str | None = None  # a solo cell's key without the pilot-response rule (`solo_key`)
 
     @property
     def solo(self) -> bool:
@@ -220,7 +230,8 @@ def _prepared(cfg: DictConfig, rc: RunConfig) -> Cell:
     semantic = semantic_config(container)
     return Cell(cfg, rc, container, key=tracking.resume_key(semantic), baseline=baseline_key(semantic),
                 name=f"{rc.pilot['name']}/{rc.assistant['name']}",
-                models=resolved_models({role: container[role] for role in MODEL_ROLES}))
+                models=resolved_models({role: container[role] for role in MODEL_ROLES}),
+                solo_key=solo_key(semantic) if rc.assistant["name"] == SOLO else None)
 
 
 def compose_group(members: dict[str, list[str]]) -> list[DictConfig]:
@@ -267,6 +278,9 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     together, `time_metrics_s` the cell's own metrics; `group_time_build_s`,
     `group_time_simulate_s` and `group_cells` = n are the whole call's (n = 1 for a single cell),
     and a group's cells also log `group_time_prepare_s` (composing and validating its configs).
+    A solo cell whose numbers another rule's FINISHED solo cell already holds (the same `solo_key`)
+    is not simulated: its run gets that run's per-trial metrics, the aggregates of them, zero build
+    and simulate time and the tag `vip.solo_copy_of` (`copyable` says when).
     Returns {run name: aggregates | {"skipped": run id} | {"failed": error}}."""
     from mlflow.tracking import MlflowClient
 
@@ -284,13 +298,16 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             todo.append(cell)
     if not todo:
         return results
+    copies = {cell.name: found for cell in todo if copyable(cell)
+              and (found := solo_to_copy(exp_id, cell.solo_key)) is not None}  # name → (run id, per-trial)
     client = MlflowClient()
     group_id = None
     errors: list[Exception] = []
     started = []
     for cell in todo:
         try:
-            _start_run(client, exp_id, cell, parent, sweep_id, group_id if grouped else None)
+            _start_run(client, exp_id, cell, parent, sweep_id, group_id if grouped else None,
+                       copy_of=copies[cell.name][0] if cell.name in copies else None)
             if grouped and group_id is None:
                 group_id = cell.run_id
                 client.set_tag(cell.run_id, Tag.CELL_GROUP, group_id)
@@ -301,7 +318,8 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             errors.append(e)
             continue
         started.append(cell)
-    todo = started
+    copied = [c for c in started if c.name in copies]
+    todo = [c for c in started if c.name not in copies]
     try:
         logs, group = simulate_group([c.rc for c in todo]) if todo else ([], {})
     except Exception as e:  # nothing simulated: every cell of the call failed
@@ -318,10 +336,19 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             shared["group_time_prepare_s"] = prepare_s
     solos: dict[str, tuple | None] = {}  # baseline key → (solo run id, per-trial, aggregates) or None
     unfilled: set[str] = set()  # baselines whose assisted cells were logged without differences
-    for cell, log in sorted(zip(todo, logs), key=lambda c: not c[0].solo):  # solos first
+    copies_first = [(c, None) for c in copied]  # solos too: logged before the assisted cells
+    for cell, log in copies_first + sorted(zip(todo, logs), key=lambda c: not c[0].solo):  # solos first
         try:
-            frame, per_trial, agg, t_metrics = cell_metrics(log)
-            timings = {**shared, "time_metrics_s": t_metrics}
+            if log is None:  # a solo copy
+                t = time.perf_counter()
+                frame, per_trial = None, copies[cell.name][1]
+                agg = metrics.aggregate(per_trial)
+                timings = {"time_build_s": 0.0, "time_simulate_s": 0.0, "time_metrics_s": time.perf_counter() - t}
+                how = f"not simulated: the numbers of run {copies[cell.name][0]}, another rule's same solo cell"
+            else:
+                frame, per_trial, agg, t_metrics = cell_metrics(log)
+                timings = {**shared, "time_metrics_s": t_metrics}
+                how = f"{timings['time_simulate_s']:.2f} s{f' of {n} cells simulated together' if n > 1 else ''}"
             diffs = {}
             if not cell.solo:
                 if cell.baseline not in solos:  # not simulated here: an earlier job's, if FINISHED
@@ -339,15 +366,14 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
                 solos[cell.baseline] = (cell.run_id, per_trial, agg)
             results[cell.name] = agg
             print(f"[vip] {cell.name} seed={cell.rc.trial.seed}: crashes={agg['crashes']:.0f} "
-                  f"mean|θ|={agg['mean_abs_theta_deg']:.1f}° ({timings['time_simulate_s']:.2f} s"
-                  f"{f' of {n} cells simulated together' if n > 1 else ''})")
+                  f"mean|θ|={agg['mean_abs_theta_deg']:.1f}° ({how})")
         except Exception as e:  # record, then go on with the other cells
             results[cell.name] = _fail(client, cell, e)
             errors.append(e)
     # Differences still missing: this job's assisted cells logged before their solo was FINISHED,
     # and other jobs' assisted cells of a solo logged here — in a sweep, its end fills every
     # baseline of its cells anyway (vip.tracking.SweepTracking), so those are left to it.
-    solo_here = {c.baseline for c in todo if c.solo} if logs else set()
+    solo_here = ({c.baseline for c in todo if c.solo} if logs else set()) | {c.baseline for c in copied}
     for key in sorted(unfilled | (set() if parent is not None else solo_here)):
         try:
             fill_differences(exp_id, key)
@@ -359,7 +385,17 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     return results
 
 
-def _start_run(client, exp_id: str, cell: Cell, parent: str | None, sweep_id: str, group_id: str | None) -> None:
+def copyable(cell: Cell) -> bool:
+    """Whether a solo cell may take another rule's solo run's numbers instead of being simulated:
+    not when forced (force=true reruns it), and not when it logs its trial log or phase plot,
+    which come from a simulated trial log."""
+    t = cell.rc.tracking
+    return (cell.solo_key is not None and not cell.rc.force
+            and not t.get("log_trials", True) and not t.get("log_plots", True))
+
+
+def _start_run(client, exp_id: str, cell: Cell, parent: str | None, sweep_id: str, group_id: str | None,
+               copy_of: str | None = None) -> None:
     """Create the cell's run (RUNNING; sets `cell.run_id`) with its tags and params, as
     `mlflow.start_run` + `mlflow.log_params` would."""
     from mlflow.entities import Param
@@ -389,6 +425,10 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, sweep_id: st
         tags[f"vip.{role}_model"] = version
     if group_id is not None:
         tags[Tag.CELL_GROUP] = group_id
+    if cell.solo_key is not None:
+        tags[Tag.SOLO_KEY] = cell.solo_key
+    if copy_of is not None:
+        tags[Tag.SOLO_COPY_OF] = copy_of
     if parent is not None:
         tags[MLFLOW_PARENT_RUN_ID] = parent
     run = client.create_run(exp_id, run_name=cell.name, tags=context_registry.resolve_tags(tags))

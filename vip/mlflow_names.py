@@ -12,6 +12,8 @@ class Tag:
     RESUME_KEY = "vip.resume_key"          # hash of a run's semantic config: a FINISHED run with it is not redone
     BASELINE_KEY = "vip.baseline_key"      # a cell's solo counterpart's key (assisted − solo differences)
     DIFFS_SOLO_RUN = "vip.diffs_solo_run"  # the solo run an assisted cell's differences were computed against
+    SOLO_KEY = "vip.solo_key"              # a solo cell's key without the pilot-response rule (vip.cells.solo_key)
+    SOLO_COPY_OF = "vip.solo_copy_of"      # a solo cell not simulated: the run (another rule's) whose numbers it took
     PILOT = "vip.pilot"
     ASSISTANT = "vip.assistant"
     CRASH_PREDICTOR = "vip.crash_predictor"

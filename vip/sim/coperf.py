@@ -41,7 +41,7 @@ evaluation gives; the log's assistant_action is NaN where the assistant was not 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Sequence
 
 import numpy as np
@@ -115,6 +115,12 @@ def engine_draws(p: physics.PhysicsParams, trial: TrialParams, engines: Sequence
 ASSISTANT_EVALUATE = ("usable", "gated", "always")  # the allowed values of trial.assistant_evaluate
 LAZY = ASSISTANT_EVALUATE[:2]  # the modes that skip a pure assistant where its output cannot be used
 SHARED_TRIAL_FIELDS = ("n_trials", "duration_s", "seed", "first_trial", "assistant_evaluate")  # one per call
+# The pilot-response rule: the fields in which cells of one call may differ. A solo row reads none
+# of them: the engine's draws are made in a fixed order whatever their values (`engine_draws`; a
+# solo row uses only θ0 and the reset pool, drawn first), and `CoPerformance.follow` gives a solo
+# row the pilot's own action, without noise, under every rule; the trigger and the crash predictor
+# see only the pendulum and that action. So a solo cell's numbers are the same under every rule.
+RULE_FIELDS = tuple(f.name for f in fields(TrialParams) if f.name not in SHARED_TRIAL_FIELDS)
 
 
 class Rule:
