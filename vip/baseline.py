@@ -59,31 +59,32 @@ def difference_metrics(assisted: pd.DataFrame, solo: pd.DataFrame, assisted_agg:
     return out
 
 
+def _newest_finished(experiment_id: str, where_tags: str):
+    """(the newest FINISHED run matching the tag clause, its client), or (None, client)."""
+    client = MlflowClient()
+    runs = client.search_runs([experiment_id], filter_string=f"{where_tags} and attributes.status = 'FINISHED'",
+                              order_by=["attributes.start_time DESC"], max_results=1)
+    return (runs[0] if runs else None), client
+
+
 def finished_solo(experiment_id: str, baseline_key: str) -> tuple[str, pd.DataFrame] | None:
     """(run id, per-trial metrics) of the newest FINISHED solo run of a baseline, or None: what
     `fill_differences` computes against, for a job that logs assisted cells of it."""
-    client = MlflowClient()
-    runs = client.search_runs(
-        [experiment_id], filter_string=f"{where(Tag.BASELINE_KEY, baseline_key)} and {where(Tag.ASSISTANT, SOLO)} "
-                                       "and attributes.status = 'FINISHED'",
-        order_by=["attributes.start_time DESC"], max_results=1)
-    if not runs:
+    run, client = _newest_finished(experiment_id, f"{where(Tag.BASELINE_KEY, baseline_key)} and "
+                                                  f"{where(Tag.ASSISTANT, SOLO)}")
+    if run is None:
         return None
-    return runs[0].info.run_id, read_per_trial(client, runs[0].info.run_id, runs[0].info.artifact_uri)
+    return run.info.run_id, read_per_trial(client, run.info.run_id, run.info.artifact_uri)
 
 
 def solo_to_copy(experiment_id: str, solo_key: str) -> tuple[str, pd.DataFrame] | None:
     """(run id, per-trial metrics) of the newest FINISHED solo run with this rule-free key
     (vip.cells.solo_key) — another pilot-response rule's solo cell of the same pilot and trials,
-    whose numbers are this one's — or None."""
-    client = MlflowClient()
-    runs = client.search_runs([experiment_id], filter_string=f"{where(Tag.SOLO_KEY, solo_key)} "
-                                                             "and attributes.status = 'FINISHED'",
-                              order_by=["attributes.start_time DESC"], max_results=1)
-    if not runs:
+    whose numbers are this one's — or None. A copy names the run it copied, so that run's id."""
+    run, client = _newest_finished(experiment_id, where(Tag.SOLO_KEY, solo_key))
+    if run is None:
         return None
-    run = runs[0]
-    origin = run.data.tags.get(Tag.SOLO_COPY_OF, run.info.run_id)  # a copy names the run it copied
+    origin = run.data.tags.get(Tag.SOLO_COPY_OF, run.info.run_id)
     return origin, read_per_trial(client, run.info.run_id, run.info.artifact_uri)
 
 

@@ -228,10 +228,12 @@ def prepare_cells(cfgs: list[DictConfig]) -> list[Cell]:
 def _prepared(cfg: DictConfig, rc: RunConfig) -> Cell:
     container = to_container(cfg)  # resolved once, without the hydra node
     semantic = semantic_config(container)
-    return Cell(cfg, rc, container, key=tracking.resume_key(semantic), baseline=baseline_key(semantic),
+    cell = Cell(cfg, rc, container, key=tracking.resume_key(semantic), baseline=baseline_key(semantic),
                 name=f"{rc.pilot['name']}/{rc.assistant['name']}",
-                models=resolved_models({role: container[role] for role in MODEL_ROLES}),
-                solo_key=solo_key(semantic) if rc.assistant["name"] == SOLO else None)
+                models=resolved_models({role: container[role] for role in MODEL_ROLES}))
+    if cell.solo:
+        cell.solo_key = solo_key(semantic)
+    return cell
 
 
 def compose_group(members: dict[str, list[str]]) -> list[DictConfig]:
