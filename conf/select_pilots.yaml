@@ -5,6 +5,8 @@ defaults:
   - physics: pyvip             # the physics every solo flight and every training of the selection uses
   - data: default              # the MARS and VIP files the VIP twins and the assistant instance train on
   - tracking: local
+  - inference: default         # the runtime the solo flights evaluate the networks on: the cells' own
+                               # (conf/inference/default.yaml), so a twin is measured as the grid flies it
   - _self_
   - override hydra/help: select_pilots   # python -m vip.select_pilots --help (conf/hydra/help/select_pilots.yaml)
 

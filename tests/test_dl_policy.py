@@ -405,6 +405,38 @@ def test_solo_flights_give_the_same_numbers_in_one_process_or_two():
     assert one == two and one[0] != one[1]
 
 
+def test_a_selection_flies_its_twins_on_the_cells_runtime(tmp_path, monkeypatch):
+    """The pilot selection's `inference` is the cells' section (conf/inference/default.yaml), and
+    its solo flights evaluate a twin through it — ONNX Runtime, exported into the export cache —
+    giving the numbers of the twin flown on that runtime directly, as a vip.run cell flies it."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from vip.config import CONF_DIR, inference_settings
+    from vip.solo_flights import SoloFlights, fly
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cells = OmegaConf.to_container(compose(config_name="config").inference)
+        selection = OmegaConf.to_container(compose(config_name="select_pilots").inference)
+    assert selection == cells and cells["runtime"] == "auto" and cells["auto"]["lstm"] == "onnx"
+    settings = inference_settings(selection)
+    cache = tmp_path / "onnx"
+    monkeypatch.setenv("VIP_ONNX_CACHE", str(cache))
+    torch.manual_seed(0)
+    m = build("lstm", window_s=0.2, sample_rate_hz=50.0, head="mixture", n_components=2).eval()
+    m.fit_normalization([0.0, 0.0, 0.0], [0.2, 0.5, 0.3], 0.0, 0.3)
+    physics = PhysicsParams()
+    on_torch = SoloFlights(physics, 2, 3.0, 7).twins([(m, "twin", 0.75)])
+    assert not cache.exists() or not any(cache.rglob("*.onnx"))  # torch eager: nothing exported
+    flown = SoloFlights(physics, 2, 3.0, 7, inference=settings).twins([(m, "twin", 0.75)])
+    assert any(cache.rglob("*.onnx"))  # the flight exported the twin's draw for ONNX Runtime
+    twin = DLPolicy(m, "twin", stochastic=True, spread=0.75)
+    twin.use_runtime(settings)
+    assert twin.net.runtime == "onnx"
+    assert flown == [fly(twin, physics, 2, 3.0, 7)]
+    assert flown[0].keys() == on_torch[0].keys()
+
+
 def test_repeated_windows_run_once_and_give_each_row_its_own_result():
     """Rows with equal windows (cells of one pilot before any suggestion) are evaluated once; a
     sampling twin still draws for every row, so each trial's generator advances as if alone."""

@@ -373,12 +373,12 @@ def test_a_bad_runtime_is_one_line_and_exit_2(tmp_path, arg, expected):
 
 
 def default_runtimes() -> Inference:
-    """conf/config.yaml's `inference` section: the runtimes a grid's networks run on."""
+    """conf/inference/default.yaml: the runtimes a grid's networks run on."""
     import yaml
 
     from vip.config import CONF_DIR
 
-    section = yaml.safe_load(open(os.path.join(CONF_DIR, "config.yaml")))["inference"]
+    section = yaml.safe_load(open(os.path.join(CONF_DIR, "inference", "default.yaml")))
     return Inference(runtime=section["runtime"], auto=section["auto"])
 
 

@@ -165,8 +165,9 @@ ONNX_PACKAGES = ("onnxruntime", "onnx")  # the session and the exporter (vip.pol
 
 
 def inference_settings(section: Mapping | None) -> Inference:
-    """The `inference` section (conf/config.yaml): how a cell's networks are evaluated."""
-    _check(isinstance(section, Mapping), "inference", section, "a section with runtime and auto (conf/config.yaml)")
+    """The `inference` section (conf/inference/default.yaml): how the networks of a cell, or of the pilot
+    selection's solo flights, are evaluated."""
+    _check(isinstance(section, Mapping), "inference", section, "a section with runtime and auto (conf/inference/default.yaml)")
     for key in section:
         if key not in INFERENCE_KEYS:
             raise ConfigError(f"inference.{key} is not a known key: expected one of {', '.join(INFERENCE_KEYS)}")

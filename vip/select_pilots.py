@@ -53,7 +53,9 @@ configs' `spread: null` reads (vip.policies.dl.dl_policy); a missing or invalid 
 naming the model and the field.
 
 The solo flights run in `jobs` worker processes (default one per core, `vip.solo_flights`);
-every flight is seeded by trial index, so the report does not depend on how many.
+every flight is seeded by trial index, so the report does not depend on how many. Their networks
+run on the cells' runtime (`inference`, conf/inference/default.yaml: ONNX Runtime by default), so
+each twin is measured as the grid flies it.
 
 Reports: outputs/reports/pilot_selection.md (+ pilot_features.csv), logged to an MLflow run.
 """

@@ -4,7 +4,9 @@ Why a module of its own: the selection flies a few hundred independent batches (
 every candidate at every sampling spread, every VIP twin). Each flight's trials are seeded by
 trial index (`vip.sim.engine.trial_generators`), so flights can run in worker processes and give
 the same numbers as one after another in a single process; `SoloFlights(n_jobs=2)` spreads them
-over two cores.
+over two cores. A twin flies on the runtime `inference` names (the cells' `inference` section:
+ONNX Runtime by default), so the selection measures each twin as the grid flies it, and 2–3×
+faster than on torch eager for the recurrent networks (README, Benchmarks).
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from vip import metrics
 from vip.data.synthetic import population_pilot
 from vip.models.threads import one_torch_thread
 from vip.policies.dl import DLPolicy
+from vip.policies.inference import Inference
 from vip.sim.engine import TrialParams, simulate
 
 FEATURES = ("crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", "mean_abs_omega_deg_s",
@@ -40,10 +43,15 @@ def fly_people(people, physics, n_trials: int, duration_s: float, seed: int, rat
     return per.groupby("person")[list(FEATURES)].agg(agg)
 
 
-def fly_twin(module, name: str, spread: float, physics, n_trials: int, duration_s: float, seed: int) -> dict:
-    """One DL network flown as a sampling twin at `spread` (one torch thread: workers share cores)."""
+def fly_twin(module, name: str, spread: float, inference: Inference | None, physics, n_trials: int,
+             duration_s: float, seed: int) -> dict:
+    """One DL network flown as a sampling twin at `spread`, on `inference`'s runtime for its
+    architecture (None: torch eager); one torch thread, as workers share cores."""
     one_torch_thread()
-    return fly(DLPolicy(module, name, stochastic=True, spread=spread), physics, n_trials, duration_s, seed)
+    twin = DLPolicy(module, name, stochastic=True, spread=spread)
+    if inference is not None:
+        twin.use_runtime(inference)
+    return fly(twin, physics, n_trials, duration_s, seed)
 
 
 @dataclass(frozen=True)
@@ -55,6 +63,7 @@ class SoloFlights:
     duration_s: float
     seed: int
     n_jobs: int = 1
+    inference: Inference | None = None  # the twins' runtime (None: torch eager)
 
     def _map(self, fn, tasks: list[tuple]) -> list:
         args = (self.physics, self.n_trials, self.duration_s, self.seed)
@@ -66,7 +75,7 @@ class SoloFlights:
 
     def twins(self, jobs: list[tuple]) -> list[dict]:
         """Solo features of each (torch module, name, spread) in `jobs`, in order."""
-        return self._map(fly_twin, jobs)
+        return self._map(fly_twin, [(module, name, spread, self.inference) for module, name, spread in jobs])
 
     def people(self, groups: list) -> list[pd.DataFrame]:
         """Per-person solo metrics of each list of synthetic people in `groups`, in order."""

@@ -2,7 +2,7 @@
 
 Why a choice: a grid's time is mostly the networks' forward calls, and ONNX Runtime (fp32, CPU,
 one thread) stays within 1e-6 of torch eager per call on every architecture of the zoo
-(benchmarks/inference.py) while being faster on some. `inference.runtime` (conf/config.yaml)
+(benchmarks/inference.py) while being faster on some. `inference.runtime` (conf/inference/default.yaml)
 picks it for the networks of a cell: `torch`, `onnx`, or `auto` — per architecture, what the
 `inference.auto` table says (an architecture it does not list: torch), which may also name
 `onnx_unrolled`: ONNX Runtime on the network with its recurrent layers written out as time steps
@@ -12,8 +12,10 @@ How it reaches the networks: a network policy (DLPolicy, GRUCrashPredictor, RLAs
 built evaluating its network with torch, through a `Net` (float32 arrays in, a float32 array
 out: the same shapes and dtype on every runtime). `vip.run` calls each built policy's
 `use_runtime(settings)` once, before simulating, which swaps in an ONNX Runtime session where
-the settings say so (vip.policies.onnx_runtime, imported only then). Policies built anywhere
-else (solo flights, fine-tuning, the interactive loop) stay on torch.
+the settings say so (vip.policies.onnx_runtime, imported only then). The pilot selection's solo
+flights do the same with the cells' section (vip.solo_flights), so a twin is measured on the
+runtime the grid flies it on; policies built anywhere else (the RL training's solo check,
+fine-tuning, the interactive loop) stay on torch.
 """
 from __future__ import annotations
 

@@ -22,9 +22,10 @@ import mlflow
 import pandas as pd
 
 from vip import registry, tracking
-from vip.config import ConfigError, physics_params
+from vip.config import ConfigError, inference_settings, physics_params
 from vip.mlflow_names import Model, Tag
 from vip.models.threads import one_torch_thread
+from vip.policies.inference import Inference
 from vip.policies.twin_card import card_of_version, twin_card
 from vip.sim.physics import PhysicsParams
 from vip.solo_flights import SoloFlights
@@ -62,6 +63,7 @@ class Settings:
     jobs: int                        # worker processes of the solo flights (the numbers do not depend on it)
     report: Path
     tracking: dict
+    inference: Inference             # the runtime the solo flights evaluate the networks on (the cells')
     train_sections: dict             # TRAIN_SECTIONS of the config, for vip.train
     train_overrides: tuple[str, ...]  # extra vip.train overrides of every model it trains
 
@@ -111,6 +113,7 @@ def from_config(c: dict) -> Settings:
         vip_lr=_number(c, "vip_lr", "a learning rate > 0", lambda v: v > 0),
         tolerance=_number(c, "tolerance", "a relative difference > 0 (0.35: ±35 %)", lambda v: v > 0),
         jobs=jobs or os.cpu_count() or 1, report=Path(str(c["report"])), tracking=c["tracking"],
+        inference=inference_settings(c.get("inference")),
         train_sections={k: c[k] for k in TRAIN_SECTIONS}, train_overrides=tuple(overrides))
 
 
@@ -281,8 +284,8 @@ def run(s: Settings) -> Summary | None:
     """Run the stages of `s`, write the summary and log it; returns it (None without a selection table)."""
     one_torch_thread()
     exp_id = tracking.prepare_store(s.tracking)
-    flights = SoloFlights(s.physics, s.n_trials, s.duration_s, s.seed, s.jobs)
-    confirm_flights = SoloFlights(s.physics, s.confirm_trials, s.duration_s, s.seed, s.jobs)
+    flights = SoloFlights(s.physics, s.n_trials, s.duration_s, s.seed, s.jobs, s.inference)
+    confirm_flights = SoloFlights(s.physics, s.confirm_trials, s.duration_s, s.seed, s.jobs, s.inference)
     refs = fly_mars_people(s, flights, confirm_flights)
     selection, sources = None, {}
     if "select" in s.stages:

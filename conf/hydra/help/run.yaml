@@ -36,7 +36,7 @@ template: |-
     'pilots=[a,b]' 'assistants=[c,d]'      a cell group: every pilot × assistant in one engine call
     'responses=[lagged_0.4,ref_20]'        … × every listed pilot-response rule (conf/response/)
     profile=quick                          the trained models' alias: models:/<name>@quick | @paper
-    inference.runtime=auto                 how the networks run: auto | torch | onnx (conf/config.yaml)
+    inference.runtime=auto                 how the networks run: auto | torch | onnx (conf/inference/default.yaml)
     trial.assistant_evaluate=usable        where a pure assistant runs: usable | gated | always
     force=true                             rerun cells already FINISHED with the same config
     hydra.launcher.n_jobs=2                worker processes of a sweep

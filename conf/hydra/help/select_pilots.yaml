@@ -22,6 +22,7 @@ template: |-
     physics    pyvip (default) | mars | mars_device: every solo flight and training
     data       default (data.mars.path, data.vip.path: the files the twins train on)
     tracking   local (default: sqlite outputs/mlflow.db) | server (VIP_TRACKING_URI)
+    inference  default: the solo flights' runtime, the cells' own (inference.runtime=auto | onnx | torch)
 
   Key overrides (defaults: conf/select_pilots.yaml):
     profile=quick           quick: minutes | paper: the study's training budgets (and the alias)
