@@ -308,8 +308,9 @@ def test_confirmation_looks_outside_the_cluster_when_no_cluster_member_passes():
     assert ch.index == 1 and not ch.outside_cluster and set(k[0] for k in ch.confirmed) == {1}
 
 
-def test_a_moved_twin_alias_or_a_new_spread_changes_the_cells_resume_key(store):
+def test_a_moved_twin_alias_or_a_new_spread_changes_the_cells_resume_key_and_a_card_chosen_again_restores_it(store):
     import mlflow
+    from mlflow.tracking import MlflowClient
 
     from vip import registry, tracking
     from vip.cells import semantic_config
@@ -330,7 +331,15 @@ def test_a_moved_twin_alias_or_a_new_spread_changes_the_cells_resume_key(store):
     point_role("vip-twin-good-mars", "good_mars", a, spread=0.5)
     k2 = key()
     point_role("vip-twin-good-mars", "good_mars", b, spread=0.5)
-    assert len({k1, k2, key()}) == 3
+    k3 = key()
+    assert len({k1, k2, k3}) == 3
+    # a selection that chooses a card again reuses its role version: the cells' keys come back
+    versions = len(MlflowClient().search_model_versions("name = 'vip-twin-good-mars'"))
+    point_role("vip-twin-good-mars", "good_mars", a, spread=1.0)
+    assert key() == k1
+    point_role("vip-twin-good-mars", "good_mars", b, spread=0.5)
+    assert key() == k3
+    assert len(MlflowClient().search_model_versions("name = 'vip-twin-good-mars'")) == versions == 3
 
 
 def test_selection_report_lists_every_vip_twin_spread_flight_and_marks_the_chosen_one(tmp_path):

@@ -102,15 +102,25 @@ def vip_twin_overrides(chosen: ZooNetwork, people_per_group: int, lr: float) -> 
 
 def point_role(role: str, alias: str, mv, spread: float):
     """A version of the role model (e.g. vip-twin-good-mars) pointing at mv's network, with its
-    twin card (network, spread); alias on both the role version and the network's version."""
+    twin card (network, spread); alias on both the role version and the network's version.
+
+    The newest role version that already holds this card is reused rather than a new one made:
+    the role version is part of the cells' resume keys (vip.registry.resolved_version), so a
+    selection run again that chooses the same network and spread leaves the cells' keys as they
+    were and `make reproduce` run again skips the cells it has, as it skips the trained models."""
     client = MlflowClient()
     try:
         client.create_registered_model(role, description=ROLE_DESCRIPTION)
     except MlflowException:
         pass
     card = TwinCard(network=f"{mv.name}/{mv.version}", spread=float(spread))
-    kwargs = {"model_id": mv.model_id} if getattr(mv, "model_id", None) else {}
-    rv = client.create_model_version(role, source=mv.source, run_id=mv.run_id, tags=card.tags(), **kwargs)
+    same = [v for v in client.search_model_versions(f"name = '{role}'")
+            if {k: (v.tags or {}).get(k) for k in card.tags()} == card.tags()]
+    if same:
+        rv = max(same, key=lambda v: int(v.version))
+    else:
+        kwargs = {"model_id": mv.model_id} if getattr(mv, "model_id", None) else {}
+        rv = client.create_model_version(role, source=mv.source, run_id=mv.run_id, tags=card.tags(), **kwargs)
     client.set_registered_model_alias(role, alias, rv.version)
     client.set_registered_model_alias(mv.name, alias, mv.version)
     return rv
