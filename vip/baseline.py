@@ -84,7 +84,13 @@ def solo_to_copy(experiment_id: str, solo_key: str) -> tuple[str, pd.DataFrame] 
     run, client = _newest_finished(experiment_id, where(Tag.SOLO_KEY, solo_key))
     if run is None:
         return None
-    origin = run.data.tags.get(Tag.SOLO_COPY_OF, run.info.run_id)
+    return copied_numbers(client, run)
+
+
+def copied_numbers(client: MlflowClient, run) -> tuple[str, pd.DataFrame]:
+    """(the run that simulated these numbers, per-trial metrics) of a FINISHED cell run a copy
+    takes them from: the run itself, or the one it copied in turn."""
+    origin = run.data.tags.get(Tag.COPY_OF) or run.data.tags.get(Tag.SOLO_COPY_OF) or run.info.run_id
     return origin, read_per_trial(client, run.info.run_id, run.info.artifact_uri)
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from vip import composed_cells, metrics, registry, tracking
-from vip.baseline import SOLO, difference_metrics, fill_differences, finished_solo, solo_to_copy
+from vip.baseline import SOLO, copied_numbers, difference_metrics, fill_differences, finished_solo, solo_to_copy
 from vip.cli import fail
 from vip.config import (CONF_DIR, RunConfig, build_policy, config_yaml, cell_overrides, group_choices, group_members,
                         to_container, validate)
@@ -280,36 +280,48 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
     together, `time_metrics_s` the cell's own metrics; `group_time_build_s`,
     `group_time_simulate_s` and `group_cells` = n are the whole call's (n = 1 for a single cell),
     and a group's cells also log `group_time_prepare_s` (composing and validating its configs).
-    A solo cell whose numbers another rule's FINISHED solo cell already holds (the same `solo_key`)
-    is not simulated: its run gets that run's per-trial metrics, the aggregates of them, zero build
-    and simulate time and the tag `vip.solo_copy_of` (`copyable` says when).
+    A cell whose numbers a FINISHED run already holds is not simulated (`copyable` says when): the
+    same cell in another experiment of the store (the same resume key: a sensitivity sweep's
+    cells under the grid's rule and trials are the grid's), or, for a solo cell, another rule's
+    solo cell (the same `solo_key`). Its run gets that run's per-trial metrics, the aggregates of
+    them, zero build and simulate time and the tag `vip.copy_of` or `vip.solo_copy_of`.
     Returns {run name: aggregates | {"skipped": run id} | {"failed": error}}."""
     from mlflow.tracking import MlflowClient
 
     exp_id = tracking.prepare_store(cells[0].rc.tracking)  # the cells of a group share `tracking`
     parent, sweep_id = tracking.sweep_ids()
+    client = MlflowClient()
+    # the store's other experiments, searched with this one (one query per cell, as before)
+    others = [e.experiment_id for e in client.search_experiments() if e.experiment_id != exp_id] \
+        if any(copyable(c) for c in cells) else []
     results: dict = {}
     todo = []
+    copies: dict[str, tuple[str, str, object]] = {}  # name → (tag, run id it names, per-trial metrics)
     for cell in cells:
-        done = None if cell.rc.force else tracking.finished_run_with_key(exp_id, cell.key)
+        found = [] if cell.rc.force else tracking.finished_runs_with_key(
+            [exp_id, *others] if copyable(cell) else exp_id, cell.key)
+        done = next((r for r in found if r.info.experiment_id == exp_id), None)
         if done is not None:
             print(f"[vip] {cell.name} seed={cell.rc.trial.seed}: already FINISHED as run {done.info.run_id} "
                   f"(same resume key {cell.key}); skipped (force=true reruns it)")
             results[cell.name] = {"skipped": done.info.run_id}
-        else:
-            todo.append(cell)
+            continue
+        todo.append(cell)
+        if found:  # the same cell, FINISHED in another experiment
+            copies[cell.name] = (Tag.COPY_OF, *copied_numbers(client, found[0]))
+        elif cell.solo_key is not None and copyable(cell):
+            solo = solo_to_copy(exp_id, cell.solo_key)
+            if solo is not None:
+                copies[cell.name] = (Tag.SOLO_COPY_OF, *solo)
     if not todo:
         return results
-    copies = {cell.name: found for cell in todo if copyable(cell)
-              and (found := solo_to_copy(exp_id, cell.solo_key)) is not None}  # name → (run id, per-trial)
-    client = MlflowClient()
     group_id = None
     errors: list[Exception] = []
     started = []
     for cell in todo:
         try:
             _start_run(client, exp_id, cell, parent, sweep_id, group_id if grouped else None,
-                       copy_of=copies[cell.name][0] if cell.name in copies else None)
+                       copy=copies[cell.name][:2] if cell.name in copies else None)
             if grouped and group_id is None:
                 group_id = cell.run_id
                 client.set_tag(cell.run_id, Tag.CELL_GROUP, group_id)
@@ -338,15 +350,16 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
             shared["group_time_prepare_s"] = prepare_s
     solos: dict[str, tuple | None] = {}  # baseline key → (solo run id, per-trial, aggregates) or None
     unfilled: set[str] = set()  # baselines whose assisted cells were logged without differences
-    copies_first = [(c, None) for c in copied]  # solos too: logged before the assisted cells
-    for cell, log in copies_first + sorted(zip(todo, logs), key=lambda c: not c[0].solo):  # solos first
+    # copies and simulated cells, the solos first: the assisted cells' differences read them
+    for cell, log in sorted([(c, None) for c in copied] + list(zip(todo, logs)), key=lambda c: not c[0].solo):
         try:
-            if log is None:  # a solo copy
+            if log is None:  # a copy
                 t = time.perf_counter()
-                frame, per_trial = None, copies[cell.name][1]
-                agg = metrics.aggregate(per_trial)
+                tag, origin, per_trial = copies[cell.name]
+                frame, agg = None, metrics.aggregate(per_trial)
                 timings = {"time_build_s": 0.0, "time_simulate_s": 0.0, "time_metrics_s": time.perf_counter() - t}
-                how = f"not simulated: the numbers of run {copies[cell.name][0]}, another rule's same solo cell"
+                how = (f"not simulated: the numbers of run {origin}, "
+                       + ("the same cell in another experiment" if tag == Tag.COPY_OF else "another rule's same solo cell"))
             else:
                 frame, per_trial, agg, t_metrics = cell_metrics(log)
                 timings = {**shared, "time_metrics_s": t_metrics}
@@ -388,16 +401,15 @@ def run_cells(cells: list[Cell], grouped: bool, prepare_s: float = 0.0) -> dict:
 
 
 def copyable(cell: Cell) -> bool:
-    """Whether a solo cell may take another rule's solo run's numbers instead of being simulated:
+    """Whether a cell may take a FINISHED run's numbers instead of being simulated (`run_cells`):
     not when forced (force=true reruns it), and not when it logs its trial log or phase plot,
     which come from a simulated trial log."""
     t = cell.rc.tracking
-    return (cell.solo_key is not None and not cell.rc.force
-            and not t.get("log_trials", True) and not t.get("log_plots", True))
+    return not cell.rc.force and not t.get("log_trials", True) and not t.get("log_plots", True)
 
 
 def _start_run(client, exp_id: str, cell: Cell, parent: str | None, sweep_id: str, group_id: str | None,
-               copy_of: str | None = None) -> None:
+               copy: tuple[str, str] | None = None) -> None:
     """Create the cell's run (RUNNING; sets `cell.run_id`) with its tags and params, as
     `mlflow.start_run` + `mlflow.log_params` would."""
     from mlflow.entities import Param
@@ -429,8 +441,8 @@ def _start_run(client, exp_id: str, cell: Cell, parent: str | None, sweep_id: st
         tags[Tag.CELL_GROUP] = group_id
     if cell.solo_key is not None:
         tags[Tag.SOLO_KEY] = cell.solo_key
-    if copy_of is not None:
-        tags[Tag.SOLO_COPY_OF] = copy_of
+    if copy is not None:  # (vip.copy_of or vip.solo_copy_of, the run whose numbers it takes)
+        tags[copy[0]] = copy[1]
     if parent is not None:
         tags[MLFLOW_PARENT_RUN_ID] = parent
     run = client.create_run(exp_id, run_name=cell.name, tags=context_registry.resolve_tags(tags))

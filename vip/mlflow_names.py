@@ -14,6 +14,7 @@ class Tag:
     DIFFS_SOLO_RUN = "vip.diffs_solo_run"  # the solo run an assisted cell's differences were computed against
     SOLO_KEY = "vip.solo_key"              # a solo cell's key without the pilot-response rule (vip.cells.solo_key)
     SOLO_COPY_OF = "vip.solo_copy_of"      # a solo cell not simulated: the run (another rule's) whose numbers it took
+    COPY_OF = "vip.copy_of"                # a cell not simulated: the run (another experiment's, same resume key) whose numbers it took
     PILOT = "vip.pilot"
     ASSISTANT = "vip.assistant"
     CRASH_PREDICTOR = "vip.crash_predictor"

@@ -235,13 +235,18 @@ def end_interrupted(experiment_id: str) -> list[str]:
 
 def finished_run_with_key(experiment_id: str | list[str], key: str):
     """The newest FINISHED run with this resume key in the experiment (or experiments), or None."""
-    runs = MlflowClient().search_runs(
+    runs = finished_runs_with_key(experiment_id, key, max_results=1)
+    return runs[0] if runs else None
+
+
+def finished_runs_with_key(experiment_id: str | list[str], key: str, max_results: int = 100) -> list:
+    """The FINISHED runs with this resume key in the experiment (or experiments), newest first."""
+    return MlflowClient().search_runs(
         [experiment_id] if isinstance(experiment_id, str) else list(experiment_id),
         filter_string=f"{where(Tag.RESUME_KEY, key)} and attributes.status = 'FINISHED'",
-        max_results=1,
+        max_results=max_results,
         order_by=["attributes.start_time DESC"],
     )
-    return runs[0] if runs else None
 
 
 def reserve_sweep_file(folder: str) -> None:
