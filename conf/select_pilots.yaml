@@ -24,6 +24,8 @@ vip_candidates: 3              # MARS candidates of a group a VIP twin may be wa
 vip_lr: 3.0e-4                 # learning rate of the VIP twins, which continue from the MARS twins
 tolerance: 0.35                # a twin passes when crashes, % destab., mean |θ| and RMS ω are within ±35 % of its people
 jobs: null                     # worker processes of the solo flights; null: one per core (the numbers do not depend on it)
+force: false                   # fly again even if a selection with the same settings, zoo versions and data is FINISHED
+                               # (and every twin alias is where it left it: vip.twins.resume)
 report: outputs/reports/pilot_selection.md   # + pilot_features.csv beside it
 train_overrides: []            # extra vip.train overrides of every model it trains, e.g. ["model.budget.quick.max_epochs=2"]
 tracking:

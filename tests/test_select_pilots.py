@@ -163,3 +163,21 @@ def test_a_selection_registers_each_twin_with_the_spread_it_chose(tmp_path):
                                  "tags.`vip.kind` = 'select_pilots'")
     assert run_.data.params["stages"] == "select,fidelity" and run_.data.params["physics"] == "pyvip"
     assert "[vip] report: " in r.stdout
+    # the same inputs again: skipped, its report put back; force=true, or a moved alias, flies again
+    args = ["stages=[select,fidelity]", "n_trials=1", "confirm_trials=1", "confirm_top=1", "duration_s=2",
+            "spreads=[1,0.5]", "jobs=1", f"report={report}", *store_args]
+    report.unlink()
+    again = run(tmp_path, *args)
+    assert again.returncode == 0 and "already FINISHED" in again.stdout and "[vip] solo" not in again.stdout, \
+        (again.stdout + again.stderr)[-3000:]
+    assert report.read_text() == text and report.with_name("pilot_features.csv").is_file()
+    forced = run(tmp_path, *args, "force=true")
+    assert forced.returncode == 0 and "already FINISHED" not in forced.stdout and "[vip] solo" in forced.stdout
+    assert run(tmp_path, *args).stdout.count("already FINISHED") == 1
+    good = client.get_model_version_by_alias("vip-twin-good-mars", "good_mars")
+    other = client.create_model_version("vip-twin-good-mars", source=good.source, run_id=good.run_id, tags=good.tags,
+                                        **({"model_id": good.model_id} if getattr(good, "model_id", None) else {}))
+    client.set_registered_model_alias("vip-twin-good-mars", "good_mars", other.version)
+    moved = run(tmp_path, *args)
+    assert "already FINISHED" not in moved.stdout and "[vip] solo" in moved.stdout
+    assert run(tmp_path, *args, "n_trials=2").stdout.count("already FINISHED") == 0  # other settings: other key

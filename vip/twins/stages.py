@@ -35,6 +35,7 @@ from vip.twins.fidelity import (FIDELITY, GROUPS, SUBSET_OF_GROUP, TwinFidelity,
                                 synthetic_people, twin_fidelity)
 from vip.twins.fit import (Trained, ZooNetwork, best_spread, mark_assistant_instance, model_overrides,
                            pick_vip_twin, point_role, train, vip_twin_overrides, vip_twin_sources)
+from vip.twins import resume
 from vip.twins.summary import Summary, write_report
 
 STAGES = ("select", "twins", "assistant", "fidelity")
@@ -61,6 +62,7 @@ class Settings:
     vip_lr: float                    # learning rate of the VIP twins
     tolerance: float                 # a twin passes within ± this relative difference of its people
     jobs: int                        # worker processes of the solo flights (the numbers do not depend on it)
+    force: bool                      # fly and train again even if a selection with these inputs is FINISHED
     report: Path
     tracking: dict
     inference: Inference             # the runtime the solo flights evaluate the networks on (the cells')
@@ -72,6 +74,13 @@ def _whole(c: dict, key: str, low: int) -> int:
     v = c.get(key)
     if isinstance(v, bool) or not isinstance(v, int) or v < low:
         raise ConfigError(f"{key}={v!r} is invalid: expected a whole number ≥ {low}")
+    return v
+
+
+def _flag(c: dict, key: str) -> bool:
+    v = c.get(key)
+    if not isinstance(v, bool):
+        raise ConfigError(f"{key}={v!r} is invalid: expected true or false")
     return v
 
 
@@ -112,7 +121,7 @@ def from_config(c: dict) -> Settings:
         people_per_group=_whole(c, "people_per_group", 1), vip_candidates=_whole(c, "vip_candidates", 1),
         vip_lr=_number(c, "vip_lr", "a learning rate > 0", lambda v: v > 0),
         tolerance=_number(c, "tolerance", "a relative difference > 0 (0.35: ±35 %)", lambda v: v > 0),
-        jobs=jobs or os.cpu_count() or 1, report=Path(str(c["report"])), tracking=c["tracking"],
+        jobs=jobs or os.cpu_count() or 1, force=_flag(c, "force"), report=Path(str(c["report"])), tracking=c["tracking"],
         inference=inference_settings(c.get("inference")),
         train_sections={k: c[k] for k in TRAIN_SECTIONS}, train_overrides=tuple(overrides))
 
@@ -284,6 +293,14 @@ def run(s: Settings) -> Summary | None:
     """Run the stages of `s`, write the summary and log it; returns it (None without a selection table)."""
     one_torch_thread()
     exp_id = tracking.prepare_store(s.tracking)
+    key = resume.selection_key(s)
+    done = None if s.force else resume.reusable_run(exp_id, key)
+    if done is not None:
+        resume.restore_reports(done, s.report)
+        print(f"[vip] pilot selection: already FINISHED with these settings, zoo versions and data as run "
+              f"{done.info.run_id}, every twin alias where it left it; skipped (force=true flies again). "
+              f"Report: {s.report}")
+        return None
     flights = SoloFlights(s.physics, s.n_trials, s.duration_s, s.seed, s.jobs, s.inference)
     confirm_flights = SoloFlights(s.physics, s.confirm_trials, s.duration_s, s.seed, s.jobs, s.inference)
     refs = fly_mars_people(s, flights, confirm_flights)
@@ -308,7 +325,8 @@ def run(s: Settings) -> Summary | None:
                       ref_ids=refs.ids, trained=trained, fidelity=fidelity)
     write_report(s.report, summary)
     with mlflow.start_run(experiment_id=exp_id, run_name="select_pilots",
-                          tags={Tag.KIND: "select_pilots", Tag.GIT_COMMIT: tracking.git_commit()}):
+                          tags={Tag.KIND: resume.KIND, Tag.GIT_COMMIT: tracking.git_commit(), Tag.RESUME_KEY: key,
+                                **resume.roles_now()}):
         mlflow.log_params({"physics": s.physics_name, "n_trials": s.n_trials, "duration_s": s.duration_s,
                            "seed": s.seed, "profile": s.profile, "stages": ",".join(s.stages)})
         mlflow.log_artifact(str(s.report))

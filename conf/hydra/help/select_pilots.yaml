@@ -14,7 +14,8 @@ template: |-
   instance | fidelity: each twin beside its group's people. Each twin role version carries its
   twin card (network, spread), which the pilot configs read. Report:
   outputs/reports/pilot_selection.md (+ pilot_features.csv), logged to a run in the MLflow
-  experiment training. Models already trained with the same config are reused.
+  experiment training. Models already trained with the same config are reused, and a selection
+  with the same settings, zoo versions and data as a FINISHED one is skipped (its report put back).
 
   Usage: python -m vip.select_pilots [group=option ...] [key=value ...]
 
@@ -35,6 +36,7 @@ template: |-
     vip_lr=3e-4             learning rate of the VIP twins
     tolerance=0.35          a twin passes within ±35 % of its people
     jobs=2                  worker processes of the solo flights (default: one per core)
+    force=true              fly again although a selection with the same inputs is FINISHED (default: skipped)
     report=outputs/reports/pilot_selection.md
     train_overrides=[...]   extra vip.train overrides, e.g. '["model.budget.quick.max_epochs=2"]'
 
