@@ -25,6 +25,7 @@ template: |-
     response         pilot-response rule presets: immediate, lagged_0.1|0.2|0.4, onset_0.1|0.2|0.4,
                      ref_20, ref_60, accept_0.5, accept_1.0 (default: none, trial.* as given)
     tracking         local (default: sqlite outputs/mlflow.db) | server (VIP_TRACKING_URI)
+    inference        default: how the networks run (inference.runtime=auto | torch | onnx)
     experiment       a sweep: smoke, digital_twins, digital_twins_full, digital_twins_sensitivity
     hydra/launcher   joblib2 (default: 2 workers) | local | slurm
 
