@@ -113,14 +113,14 @@ def point_role(role: str, alias: str, mv, spread: float):
         client.create_registered_model(role, description=ROLE_DESCRIPTION)
     except MlflowException:
         pass
-    card = TwinCard(network=f"{mv.name}/{mv.version}", spread=float(spread))
+    tags = TwinCard(network=f"{mv.name}/{mv.version}", spread=float(spread)).tags()
     same = [v for v in client.search_model_versions(f"name = '{role}'")
-            if {k: (v.tags or {}).get(k) for k in card.tags()} == card.tags()]
+            if {k: (v.tags or {}).get(k) for k in tags} == tags]
     if same:
         rv = max(same, key=lambda v: int(v.version))
     else:
         kwargs = {"model_id": mv.model_id} if getattr(mv, "model_id", None) else {}
-        rv = client.create_model_version(role, source=mv.source, run_id=mv.run_id, tags=card.tags(), **kwargs)
+        rv = client.create_model_version(role, source=mv.source, run_id=mv.run_id, tags=tags, **kwargs)
     client.set_registered_model_alias(role, alias, rv.version)
     client.set_registered_model_alias(mv.name, alias, mv.version)
     return rv

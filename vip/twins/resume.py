@@ -19,7 +19,7 @@ from pathlib import Path
 from mlflow.tracking import MlflowClient
 
 from vip import registry, tracking
-from vip.mlflow_names import Model, Tag, where
+from vip.mlflow_names import Model
 from vip.models import store
 from vip.twins.choose import zoo_versions
 from vip.twins.fidelity import GROUPS
@@ -61,15 +61,12 @@ def roles_now() -> dict[str, str]:
 def reusable_run(experiment_id: str, key: str):
     """The newest FINISHED selection run with this key whose twin aliases are all where it left
     them, or None."""
-    runs = MlflowClient().search_runs(
-        [experiment_id], filter_string=f"{where(Tag.KIND, KIND)} and {where(Tag.RESUME_KEY, key)} "
-                                       "and attributes.status = 'FINISHED'",
-        order_by=["attributes.start_time DESC"], max_results=1)
-    if not runs:
+    run = tracking.finished_run_with_key(experiment_id, key)  # the key hashes selection inputs only
+    if run is None:
         return None
-    left = {k: v for k, v in runs[0].data.tags.items() if k.startswith(ROLE_TAG)}
+    left = {k: v for k, v in run.data.tags.items() if k.startswith(ROLE_TAG)}
     now = roles_now()
-    return runs[0] if left and all(now.get(k) == v for k, v in left.items()) else None
+    return run if left and all(now.get(k) == v for k, v in left.items()) else None
 
 
 def restore_reports(run, report: Path) -> None:
