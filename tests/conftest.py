@@ -20,6 +20,7 @@ import tempfile
 
 import pytest
 
+from vip.data.frame_cache import CACHE_ENV as FRAME_CACHE_ENV
 from vip.policies.onnx_cache import CACHE_ENV
 
 LONG_MARKERS = ("slow", "server")
@@ -91,16 +92,18 @@ class _FailOnSkip:
 
 
 def pytest_configure(config):
-    # the suite's exported ONNX graphs in a folder of its own (the processes it starts inherit it),
-    # not in the user's cache; a run that names one keeps it
-    if not os.environ.get(CACHE_ENV):
-        os.environ[CACHE_ENV] = config._vip_onnx_cache = tempfile.mkdtemp(prefix="vip-onnx-cache-")
+    # the suite's exported ONNX graphs and parsed data files in folders of its own (the processes it
+    # starts inherit them), not in the user's caches; a run that names one keeps it
+    config._vip_caches = []
+    for env, prefix in ((CACHE_ENV, "vip-onnx-cache-"), (FRAME_CACHE_ENV, "vip-frame-cache-")):
+        if not os.environ.get(env):
+            os.environ[env] = folder = tempfile.mkdtemp(prefix=prefix)
+            config._vip_caches.append((env, folder))
     if config.getoption("--fail-on-skip"):
         config.pluginmanager.register(_FailOnSkip(), "vip-fail-on-skip")
 
 
 def pytest_unconfigure(config):
-    folder = getattr(config, "_vip_onnx_cache", None)
-    if folder:  # the suite's own export cache goes with the run
+    for env, folder in getattr(config, "_vip_caches", []):  # the suite's own caches go with the run
         shutil.rmtree(folder, ignore_errors=True)
-        os.environ.pop(CACHE_ENV, None)
+        os.environ.pop(env, None)

@@ -446,6 +446,38 @@ def test_a_selection_flies_its_twins_on_the_cells_runtime(tmp_path, monkeypatch)
     assert flown[0].keys() == on_torch[0].keys()
 
 
+def test_a_selections_twins_flown_in_one_engine_loop_get_the_numbers_each_gets_alone(tmp_path, monkeypatch):
+    """SoloFlights flies all the twins of a worker in one loop (`fly_twins`): every twin — two
+    architectures, one network at two spreads, ONNX Runtime and torch — gets exactly the features
+    of its own flight, in the jobs' order, with one worker or two."""
+    from vip.config import CONF_DIR, inference_settings
+    from vip.solo_flights import SoloFlights, fly
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        settings = inference_settings(OmegaConf.to_container(compose(config_name="config").inference))
+    monkeypatch.setenv("VIP_ONNX_CACHE", str(tmp_path / "onnx"))
+    torch.manual_seed(1)
+    lstm = build("lstm", window_s=0.2, sample_rate_hz=50.0, head="mixture", n_components=2).eval()
+    lstm.fit_normalization([0.0, 0.0, 0.0], [0.2, 0.5, 0.3], 0.0, 0.3)
+    mlp = build("mlp", window_s=0.1, sample_rate_hz=50.0, head="mixture", n_components=1).eval()
+    mlp.fit_normalization([0.0, 0.0, 0.0], [0.2, 0.5, 0.3], 0.0, 0.3)
+    jobs = [(lstm, "a", 1.0), (mlp, "b", 0.5), (lstm, "c", 0.5), (mlp, "d", 1.0), (lstm, "e", 0.0)]
+    physics = PhysicsParams()
+
+    def alone(module, name, spread):
+        twin = DLPolicy(module, name, stochastic=True, spread=spread)
+        twin.use_runtime(settings)
+        return fly(twin, physics, 3, 4.0, 5)
+
+    want = [alone(*j) for j in jobs]
+    assert len({f["crashes"] + f["mean_abs_d"] for f in want}) == len(jobs)  # five different flights
+    assert SoloFlights(physics, 3, 4.0, 5, inference=settings).twins(jobs) == want
+    assert SoloFlights(physics, 3, 4.0, 5, n_jobs=2, inference=settings).twins(jobs) == want
+    assert SoloFlights(physics, 3, 4.0, 5, n_jobs=2).twins([]) == []
+
+
 def test_repeated_windows_run_once_and_give_each_row_its_own_result():
     """Rows with equal windows (cells of one pilot before any suggestion) are evaluated once; a
     sampling twin still draws for every row, so each trial's generator advances as if alone."""

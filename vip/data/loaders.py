@@ -26,7 +26,7 @@ import pyarrow as pa
 import pyarrow.compute as pacompute
 import pyarrow.csv as pacsv
 
-from vip.data import schema
+from vip.data import frame_cache, schema
 
 BLOCK_BYTES = 16 << 20
 
@@ -186,7 +186,8 @@ def _codes(arr: pa.ChunkedArray | pa.Array):
 
 
 def load(path, fmt: str | schema.FileFormat | None = None, proficiency_path=None) -> pd.DataFrame:
-    """Read a MARS (degrees or radians) or VIP file into the tidy frame (see module docstring).
+    """Read a MARS (degrees or radians) or VIP file into the tidy frame (see module docstring);
+    a large file parsed before, unchanged, is read back from `vip.data.frame_cache`.
 
     fmt: "mars", "mars_radians", "vip" or None (MARS, degrees or radians by the header)."""
     path = Path(path)
@@ -195,6 +196,12 @@ def load(path, fmt: str | schema.FileFormat | None = None, proficiency_path=None
     if isinstance(fmt, str):
         fmt = schema.FORMATS[fmt]
     fmt = fmt or detect_format(path)
+    return frame_cache.cached_parse(path, fmt.name, proficiency_path,
+                                    lambda: _parse(path, fmt, proficiency_path))
+
+
+def _parse(path: Path, fmt: schema.FileFormat, proficiency_path) -> pd.DataFrame:
+    """The tidy frame of `path`, validated row by row (DataError on the first problem)."""
     _check_columns(path, fmt, read_header(path))
     names = _NameParser(path, fmt)
     parts, offset = [], 0

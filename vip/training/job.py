@@ -13,6 +13,7 @@ from omegaconf import DictConfig
 from vip import tracking
 from vip.cli import fail
 from vip.config import ConfigError, resolve_target, to_container
+from vip.data.frame_cache import file_stamp
 from vip.mlflow_names import Tag
 from vip.models import store
 from vip.registry import ModelNotRegistered, alias_run_versions
@@ -44,8 +45,7 @@ def data_fingerprint(data: dict) -> dict:
     for source, section in data.items():
         for key, value in (section.items() if isinstance(section, dict) else []):
             if key.endswith("path") and value and Path(str(value)).is_file():
-                st = Path(str(value)).stat()
-                out[f"{source}.{key}"] = [st.st_size, st.st_mtime_ns]
+                out[f"{source}.{key}"] = file_stamp(value)
     return out
 
 
