@@ -16,15 +16,22 @@ TABLE_METRICS = ["crashes", "pct_destab", "mean_abs_theta_deg", "sd_theta_deg", 
 PAIR_KEY = ["baseline_key", "trial"]
 
 
-def paired_trials(trials: pd.DataFrame, assisted: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+def solo_trials(trials: pd.DataFrame) -> pd.DataFrame:
+    """The solo rows' TABLE_METRICS indexed by PAIR_KEY: every assisted trial's partner."""
+    return trials.loc[trials["assistant"] == "none", [*PAIR_KEY, *TABLE_METRICS]].set_index(PAIR_KEY)
+
+
+def paired_trials(trials: pd.DataFrame, assisted: pd.DataFrame,
+                  solo: pd.DataFrame | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The assisted trial rows given and their solo partners (same baseline cell, same trial
     index), as two frames of TABLE_METRICS indexed 0..n-1 in the same order; rows without a
-    partner are dropped. The rows may span several pilots (a pooled test)."""
-    solo = trials[trials["assistant"] == "none"].set_index(PAIR_KEY)
-    a = assisted.set_index(PAIR_KEY)
-    common = a.index.intersection(solo.index)
-    a, s = a.loc[common, TABLE_METRICS], solo.loc[common, TABLE_METRICS]
-    a.index = s.index = range(len(common))
+    partner are dropped. The rows may span several pilots (a pooled test). `solo`:
+    `solo_trials(trials)`, when the caller pairs many cells of the same trials."""
+    solo = solo_trials(trials) if solo is None else solo
+    at = solo.index.get_indexer(pd.MultiIndex.from_frame(assisted[PAIR_KEY]))  # −1: no solo partner
+    has = at >= 0
+    a = assisted.loc[has, TABLE_METRICS].reset_index(drop=True)
+    s = solo.iloc[at[has]].reset_index(drop=True)
     return a, s
 
 
@@ -33,8 +40,9 @@ def table3(trials: pd.DataFrame) -> pd.DataFrame:
     over the trials, the rest averaged) and the paired stats of `vip.metrics.paired_differences`,
     with `t_p_holm` corrected per metric across all cells."""
     rows = []
+    solo = solo_trials(trials)
     for (pilot, assistant), g in trials[trials["assistant"] != "none"].groupby(["pilot", "assistant"]):
-        a, s = paired_trials(trials, g)
+        a, s = paired_trials(trials, g, solo)
         if a.empty:
             continue
         stats = metrics.paired_differences(a, s)

@@ -49,6 +49,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Mapping
 
 import numpy as np
@@ -262,11 +263,19 @@ def bootstrap_ci(diff, seed: int = 0, n_resamples: int = 2000, level: float = 0.
     diff = np.asarray(diff, float)
     if diff.size == 0:
         return float("nan"), float("nan")
-    rng = np.random.default_rng(seed)
-    means = diff[rng.integers(0, diff.size, size=(n_resamples, diff.size))].mean(axis=1)
+    means = diff[_resamples(seed, n_resamples, diff.size)].mean(axis=1)
     alpha = 100.0 * (1.0 - level) / 2.0
     lo, hi = np.percentile(means, [alpha, 100.0 - alpha])
     return float(lo), float(hi)
+
+
+@lru_cache(maxsize=64)
+def _resamples(seed: int, n_resamples: int, n: int) -> np.ndarray:
+    """The bootstrap's resampled trial indices for n pairs: a function of (seed, n_resamples, n)
+    alone, so drawn once per report for each n instead of once per metric and cell (read-only)."""
+    idx = np.random.default_rng(seed).integers(0, n, size=(n_resamples, n))
+    idx.flags.writeable = False
+    return idx
 
 
 def paired_t_p(a: np.ndarray, b: np.ndarray) -> tuple[float, str]:
@@ -368,13 +377,16 @@ def paired_differences(assisted: pd.DataFrame, solo: pd.DataFrame, seed: int = 0
     if not assisted.index.sort_values().equals(solo.index.sort_values()):
         raise ValueError("assisted and solo must contain the same trials (paired by index)")
     solo = solo.loc[assisted.index]
+    cols = [c for c in assisted.columns if c in solo.columns]
+    t_ps = paired_t_ps(assisted[cols].to_numpy(float), solo[cols].to_numpy(float))  # all metrics at once
     rows = {}
-    for col in [c for c in assisted.columns if c in solo.columns]:
+    for col, t_p in zip(cols, t_ps):
         a, b = assisted[col].to_numpy(float), solo[col].to_numpy(float)
         ok = ~(np.isnan(a) | np.isnan(b))
         a, b = a[ok], b[ok]
         diff = a - b
-        t_p, t_note = paired_t_p(a, b)
+        t_note = ("t: n < 2" if diff.size < 2 else
+                  "t: differences constant (SD 0)" if np.all(diff == diff[0]) else "")  # paired_t_p's notes
         w_p, w_note = _wilcoxon_p(diff)
         lo, hi = bootstrap_ci(diff, seed=seed, n_resamples=n_resamples)
         rows[col] = {
