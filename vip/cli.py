@@ -320,11 +320,17 @@ _FORKED: dict = {}  # what `_compose_cell` needs, set before forking: config nam
 
 def _compose_cell(overrides: list[str]):
     """(the composed cell, None) or (None, the one-line reason it does not compose)."""
+    cfg, msg = _compose_job(overrides)
+    return cfg, None if msg is None else re.sub(r"^In '[^']*': ", "", msg)  # the label says where
+
+
+def _compose_job(overrides: list[str]):
+    """(the composed job, None) or (None, the one-line reason it does not compose, as the
+    preflight reports a job's composition error)."""
     try:
         return compose(config_name=_FORKED["config_name"], overrides=overrides, return_hydra_config=True), None
     except (HydraException, OmegaConfBaseException) as e:
-        msg = _with_options(_first_line(e, _FORKED["base"]), _FORKED["conf_dir"])
-        return None, re.sub(r"^In '[^']*': ", "", msg)  # the label says where
+        return None, _with_options(_first_line(e, _FORKED["base"]), _FORKED["conf_dir"])
 
 
 def _compose_cells(cells: list[list[str]]) -> list:
@@ -334,16 +340,16 @@ def _compose_cells(cells: list[list[str]]) -> list:
     return compose_by_parts.compose_cells(cells, _compose_whole)
 
 
-def _compose_whole(cells: list[list[str]]) -> list:
-    """`_compose_cell` of each, in order: in this process, or for many cells on a machine with
-    several cores in forked ones (they inherit Hydra's initialised config search path)."""
+def _compose_whole(cells: list[list[str]], one=_compose_cell) -> list:
+    """`one` (`_compose_cell`) of each, in order: in this process, or for many cells on a machine
+    with several cores in forked ones (they inherit Hydra's initialised config search path)."""
     workers = min(os.cpu_count() or 1, 8)
     if len(cells) < PARALLEL_MIN or workers < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        return [_compose_cell(o) for o in cells]
+        return [one(o) for o in cells]
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork")) as pool:
-        return list(pool.map(_compose_cell, cells, chunksize=max(1, len(cells) // (4 * workers))))
+        return list(pool.map(one, cells, chunksize=max(1, len(cells) // (4 * workers))))
 
 
 def preflight(conf_dir: str, config_name: str, argv: list[str],
@@ -373,6 +379,7 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
             except (HydraException, OmegaConfBaseException):
                 base = None
             combos = expand(overrides) if multirun else [overrides]
+            _FORKED.update(config_name=config_name, base=base, conf_dir=conf_dir)
             checked = 0
             pending: list[tuple[str, list[str]]] = []  # (label, overrides) of every cell of a group job
             for combo in combos:
@@ -390,18 +397,22 @@ def preflight(conf_dir: str, config_name: str, argv: list[str],
                     given = {c.split("=", 1)[0].lstrip("+~") for c in combo}
                     pairs = [f"{k}={v}" for k, v in sweep_params.items() if k.lstrip("+~") not in given]
                     extra = expand(pairs)
+                # the jobs the experiment's sweep params make of this combination, composed at once
+                # (in forked processes when there are many: a training zoo's 40 jobs)
+                extra = extra[:max(0, MAX_COMBINATIONS - checked - len(pending))]
+                composed = iter(_compose_whole([combo + more for more in extra if more], _compose_job))
                 for more in extra:
                     if checked + len(pending) >= MAX_COMBINATIONS:
                         break
-                    job = cfg if not more else compose(config_name=config_name, overrides=combo + more,
-                                                       return_hydra_config=True)
+                    job, msg = (cfg, None) if not more else next(composed)
+                    if msg is not None:
+                        raise ConfigError(msg)
                     parts = cells(job, combo + more) if cells is not None else None
                     if parts is None:
                         validate(job)
                         checked += 1
                         continue
                     pending.extend(parts[:MAX_COMBINATIONS - checked - len(pending)])
-            _FORKED.update(config_name=config_name, base=base, conf_dir=conf_dir)
             for (label, cell_overrides), (cell, msg) in zip(pending, _compose_cells([o for _, o in pending])):
                 if msg is not None:
                     raise ConfigError(f"{label}: {msg}")
