@@ -1,10 +1,11 @@
 """On-disk cache of parsed data files: a large MARS or VIP file parsed once per machine, not once
 per process.
 
-Why: `make reproduce` reads the 0.96-GB synthetic MARS file in about ten processes (each DL-zoo
-worker, the crash predictor, the expert demonstrations of SAC-AIRL and both BC assistants, the
-pilot selection's trainings), and parsing and validating it costs ~10 s of one idle core each
-time; reading the parsed frame back costs ~0.3 s.
+Why: `make reproduce` reads the 0.96-GB synthetic MARS file seven times (each DL-zoo worker, the
+crash predictor, the expert demonstrations of SAC-AIRL and both BC assistants, the pilot
+selection's assistant instance) and the VIP file three times (the VIP twins), and parsing and
+validating the MARS file costs ~10 s of one idle core each time; reading the parsed frame back
+costs ~0.3 s.
 
 The key is a SHA-256 of everything the parsed frame depends on: the data file's and the
 proficiency file's resolved paths, sizes and modification times (`file_stamp`: a file written
