@@ -25,7 +25,7 @@ help: ## list the targets
 
 # the installer: uv (pinned, from PyPI) resolves and installs what pip does, ~10× faster (~20 s instead of
 # ~2.5 min on a fresh machine); it reads none of pip's configuration, so it is handed pip's find-links
-# (where a machine keeps its CPU build of torch); INSTALLER=pip, or a uv that cannot be installed, uses pip
+# (where a machine keeps its CPU build of torch); INSTALLER=pip uses pip alone, and so does setup where uv fails
 INSTALLER ?= uv
 UV_VERSION := 0.13.15
 $(STAMP): pyproject.toml
