@@ -4,9 +4,10 @@ Why a module of its own: the selection flies a few hundred independent batches (
 every candidate at every sampling spread, every VIP twin). Each flight's trials are seeded by
 trial index (`vip.sim.engine.trial_generators`), so flights can run in worker processes and give
 the same numbers as one after another in a single process; `SoloFlights(n_jobs=2)` spreads them
-over two cores, the twins of each core in one engine loop (`fly_twins`). A twin flies on the runtime `inference` names (the cells' `inference` section:
-ONNX Runtime by default), so the selection measures each twin as the grid flies it, and 2–3×
-faster than on torch eager for the recurrent networks (README, Benchmarks).
+over two cores, the twins of each core in one engine loop (`fly_twins`). A twin flies on the
+runtime `inference` names (the cells' `inference` section: ONNX Runtime by default), so the
+selection measures each twin as the grid flies it, and 2–3× faster than on torch eager for the
+recurrent networks (README, Benchmarks).
 """
 from __future__ import annotations
 
