@@ -23,9 +23,11 @@ export MLFLOW_DISABLE_TELEMETRY := true
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "}; {printf "  \033[36m%-12s\033[0m %s\n", $$1, $$2}'
 
-# the installer: uv (pinned, from PyPI) resolves and installs what pip does, ~10× faster (~20 s instead of
+# the installer: uv (pinned, from PyPI) resolves and installs what pip does, ~4× faster (~40 s instead of
 # ~2.5 min on a fresh machine); it reads none of pip's configuration, so it is handed pip's find-links
-# (where a machine keeps its CPU build of torch); INSTALLER=pip uses pip alone, and so does setup where uv fails
+# (where a machine keeps its CPU build of torch), and it compiles the bytecode as pip does (where
+# PYTHONDONTWRITEBYTECODE is set Python never writes it later, and every process would then import the
+# stack from source: 12.3 s instead of 5.7 s); INSTALLER=pip uses pip alone, and so does setup where uv fails
 INSTALLER ?= uv
 UV_VERSION := 0.13.15
 $(STAMP): pyproject.toml
@@ -35,8 +37,8 @@ $(STAMP): pyproject.toml
 	# torch first and exactly: the CPU build; a looser spec pulls several GB of CUDA wheels
 	links=""; for f in $$($(PY) -m pip config get global.find-links 2>/dev/null); do links="$$links --find-links $$f"; done; \
 	if [ "$(INSTALLER)" = uv ] && $(PY) -m pip install -q uv==$(UV_VERSION) && \
-	   $(PY) -m uv pip install -q --python $(PY) $$links torch==2.13.0 && \
-	   $(PY) -m uv pip install -q --python $(PY) -e ".[dev,play,server]"; then :; \
+	   $(PY) -m uv pip install -q --compile-bytecode --python $(PY) $$links torch==2.13.0 && \
+	   $(PY) -m uv pip install -q --compile-bytecode --python $(PY) -e ".[dev,play,server]"; then :; \
 	else \
 	  [ "$(INSTALLER)" = pip ] || echo "setup: uv did not install the packages; installing them with pip"; \
 	  $(PY) -m pip install -q torch==2.13.0 && $(PY) -m pip install -q -e ".[dev,play,server]"; \
