@@ -31,18 +31,15 @@ from typing import Callable
 
 import pandas as pd
 
+from vip.user_cache import user_cache_dir
+
 CACHE_ENV = "VIP_FRAME_CACHE"
 MIN_BYTES = 8 << 20  # below this a parse takes well under a second
 
 
 def cache_dir() -> Path | None:
     """The cache's directory, or None when `$VIP_FRAME_CACHE` is `off`."""
-    value = os.environ.get(CACHE_ENV, "")
-    if value == "off":
-        return None
-    if value:
-        return Path(value)
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "vip" / "frames"
+    return user_cache_dir(CACHE_ENV, "frames")
 
 
 def file_stamp(path) -> list[int]:

@@ -28,18 +28,15 @@ from typing import Callable
 
 import numpy as np
 
+from vip.user_cache import user_cache_dir
+
 CACHE_ENV = "VIP_ONNX_CACHE"
 PLAIN = (bool, int, float, str, type(None))
 
 
 def cache_dir() -> Path | None:
     """The cache's directory, or None when `$VIP_ONNX_CACHE` is `off`."""
-    value = os.environ.get(CACHE_ENV, "")
-    if value == "off":
-        return None
-    if value:
-        return Path(value)
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "vip" / "onnx"
+    return user_cache_dir(CACHE_ENV, "onnx")
 
 
 @cache
