@@ -10,6 +10,12 @@ the process ran before (`make test` spreads the modules over two processes, so t
 not fixed). Per module, not per test: a module's tests run in their order, and some use the
 store an earlier one set. Why a longer timeout for `slow`/`server` tests: they train at real budgets or
 start a database, and pytest-timeout's `timeout` (pyproject) is sized for the fast suite.
+Why the checkout check: the project's commands write their stores, data and run folders relative to
+the folder they run in (`outputs/mlflow.db`, Hydra's `outputs/<command>/…`, MLflow's `./mlruns` for
+a store made without an artifact root), so a test that runs one, or composes a cell, with the
+checkout as its working folder writes into the user's own store; the run fails when a suite leaves
+one of those behind where there was none (so a command run in this checkout during the suite can
+trip it too).
 """
 from __future__ import annotations
 
@@ -18,12 +24,19 @@ import shutil
 import sys
 import tempfile
 
+from pathlib import Path
+
 import pytest
 
 from vip.data.frame_cache import CACHE_ENV as FRAME_CACHE_ENV
 from vip.policies.onnx_cache import CACHE_ENV
 
 LONG_MARKERS = ("slow", "server")
+ROOT = Path(__file__).resolve().parent.parent
+# what the project's commands write into the folder they run in (see the module's docstring)
+RUN_OUTPUTS = ("mlruns", "mlflow.db", "multirun", *(f"outputs/{p}" for p in (
+    "mlflow.db", "mlartifacts", "data", "reports", "runs", "multirun", "train", "train-multirun", "generate",
+    "select_pilots", "report-runs", "finetune", "finetune-multirun", "hitl_sim", "hitl_sim-runs", "human_ai", "play")))
 MLFLOW_URI_ENV = ("MLFLOW_TRACKING_URI", "MLFLOW_REGISTRY_URI")
 
 
@@ -101,6 +114,26 @@ def pytest_configure(config):
             config._vip_caches.append((env, folder))
     if config.getoption("--fail-on-skip"):
         config.pluginmanager.register(_FailOnSkip(), "vip-fail-on-skip")
+    if not hasattr(config, "workerinput"):  # the controller checks the checkout, once
+        config.pluginmanager.register(_CheckoutUntouched(), "vip-checkout-untouched")
+
+
+class _CheckoutUntouched:
+    """Fails the run when the suite made one of RUN_OUTPUTS in the checkout where there was none."""
+
+    def __init__(self):
+        self.absent = [p for p in RUN_OUTPUTS if not (ROOT / p).exists()]
+        self.made: list[str] = []
+
+    def pytest_sessionfinish(self, session, exitstatus):
+        self.made = [p for p in self.absent if (ROOT / p).exists()]
+        if self.made and exitstatus == pytest.ExitCode.OK:
+            session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+    def pytest_terminal_summary(self, terminalreporter):
+        if self.made:
+            terminalreporter.write_line(f"the suite wrote into the checkout ({', '.join(self.made)}): a test ran a "
+                                        "command or composed a cell with the checkout as its working folder", red=True)
 
 
 def pytest_unconfigure(config):

@@ -89,7 +89,7 @@ def test_command_line_quick_run(tmp_path):
     """The command writes the quick population (its time against the 5-s budget:
     benchmarks/data_generation.py)."""
     r = subprocess.run([sys.executable, "-m", "vip.data.generate", "size=quick", f"out_dir={tmp_path}"],
-                       capture_output=True, text=True)
+                       cwd=tmp_path, capture_output=True, text=True)  # Hydra's run folder goes there too
     assert r.returncode == 0, r.stderr[-2000:]
     for rel in ("mars/data_all.csv", "mars/overall_proficiency.csv", "vip/vip_data_all.csv",
                 "vip/vip_overall_proficiency.csv"):

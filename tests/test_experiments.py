@@ -52,7 +52,9 @@ def test_every_model_reference_in_conf_names_an_alias():
 
 
 @pytest.fixture
-def store(tmp_path):
+def store(tmp_path, monkeypatch):
+    # a store made without an artifact root keeps its artifacts under ./mlruns: in tmp_path, not the checkout
+    monkeypatch.chdir(tmp_path)
     previous = mlflow.get_tracking_uri(), mlflow.get_registry_uri()
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     yield uri, tmp_path

@@ -118,7 +118,7 @@ def test_failing_cell_is_recorded_failed_and_the_sweep_goes_on(tmp_path):
 GROUP = ["pilot=pd,human_good", "trial.duration_s=3", "trial.n_trials=2"]
 
 
-def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skips(tmp_path):
+def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skips(tmp_path, monkeypatch):
     r = vip_run(tmp_path, "-m", *GROUP, "assistants=[none,pd]")
     assert r.returncode == 0, r.stderr[-2000:]
     runs, cells = cell_runs(tmp_path)
@@ -161,6 +161,7 @@ def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skip
     from vip.cells import CONF_DIR, prepare_cell, simulate_cell
 
     client = mlflow.MlflowClient()
+    monkeypatch.chdir(tmp_path)  # the cells' relative store address is the sweep's, not the checkout's
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         for _, row in cells.iterrows():
             pilot, assistant = row["tags.mlflow.runName"].split("/")
@@ -174,7 +175,7 @@ def test_cell_group_logs_one_run_per_cell_equal_to_single_cells_and_a_rerun_skip
             pd.testing.assert_frame_equal(pd.read_csv(path, index_col="trial"), per_trial, check_dtype=False)
 
 
-def test_a_group_of_several_rules_logs_each_cell_as_its_rule_alone(tmp_path):
+def test_a_group_of_several_rules_logs_each_cell_as_its_rule_alone(tmp_path, monkeypatch):
     """`responses=[...]`: the cells of three pilot-response rules in one engine call, each logged
     with its own rule's config, resume key, solo baseline and numbers (exact: analytic policies)."""
     rules = ["lagged_0.4", "onset_0.1", "ref_20"]
@@ -192,6 +193,7 @@ def test_a_group_of_several_rules_logs_each_cell_as_its_rule_alone(tmp_path):
     from vip.cells import CONF_DIR, prepare_cell, simulate_cell
 
     client = mlflow.MlflowClient()
+    monkeypatch.chdir(tmp_path)  # as above: the cells' store, not the checkout's
     per_rule = {}
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         for rule in rules:
