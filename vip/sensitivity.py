@@ -168,21 +168,23 @@ def findings_by_rule(trials: pd.DataFrame, families: dict[str, str], alpha: floa
     """The paper's findings (vip.paper_agreement) re-tested under each rule: one row per finding,
     one column per rule, each entry the verdict (holds / does not hold / not run)."""
     t = trials if "rule" in trials.columns else with_rules(trials)
-    cols = {}
+    cols, signs = {}, {}
     for rule, g in t.groupby("rule", sort=False):
-        ev = pa.Evidence(g, table3(g), families, alpha, alike_within)
-        cols[rule] = pa.findings(ev)["verdict"]
+        t3 = table3(g)  # once per rule: the findings and the crash signs both read it
+        cols[rule] = pa.findings(pa.Evidence(g, t3, families, alpha, alike_within))["verdict"]
+        signs[rule] = _crash_signs(t3, alpha)
     out = pd.DataFrame(cols)
-    out.loc["table3_crash_signs"] = {rule: _crash_signs(g, alpha) for rule, g in t.groupby("rule", sort=False)}
+    out.loc["table3_crash_signs"] = signs
     statements = pa.findings(pa.Evidence(t.iloc[:0], table3(t.iloc[:0]), families, alpha, alike_within))["statement"]
     statements["table3_crash_signs"] = "Crash cells of the paper's Table 3 whose sign the store reproduces"
     out.insert(0, "statement", statements.reindex(out.index))
     return out
 
 
-def _crash_signs(trials: pd.DataFrame, alpha: float) -> str:
-    """'k/n' crash cells of the paper's Table 3 with the paper's sign (vip.paper_agreement's rule)."""
-    cells = pa.sign_agreement(table3(trials), alpha)
+def _crash_signs(t3: pd.DataFrame, alpha: float) -> str:
+    """'k/n' crash cells of the paper's Table 3 (`t3`: a rule's vip.differences.table3) with the
+    paper's sign (vip.paper_agreement's rule)."""
+    cells = pa.sign_agreement(t3, alpha)
     done = cells[cells["metric"] == "crashes"]["match"].dropna()
     return f"{int(done.sum())}/{len(done)}"
 
