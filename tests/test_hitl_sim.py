@@ -171,11 +171,11 @@ def test_finetune_a_registered_torch_model(tmp_path, store):
 
     cfg = compose("finetune", ["study=hitl_sim", "assistant_key=D", f"data_dir={tmp_path}", *store,
                                "dl.epochs=30", "evaluate.n_trials=2", "evaluate.duration_s=5"])
-    tracking.prepare_store(cfg["tracking"])
+    exp = tracking.prepare_store(cfg["tracking"])
     torch.manual_seed(0)
     module = MLPRegressor(hidden=[16], sample_rate_hz=50.0, window_s=0.0)
     module.fit_normalization([0, 0, 0], [0.3, 1.0, 0.3], 0.0, 0.3)
-    with mlflow.start_run():
+    with mlflow.start_run(experiment_id=exp):  # not Default, whose artifacts would go to ./mlruns
         registry.log_torch(module, "vip-dl-test-mlp")
     entry = {"label": "MLP-test", "kind": "dl",
              "policy": {"name": "mlp_test", "_target_": "vip.policies.dl.dl_policy", "model": "models:/vip-dl-test-mlp"}}
@@ -193,7 +193,7 @@ def test_finetune_a_registered_torch_model(tmp_path, store):
     assert "solo_before_crashes" in out and "solo_after_crashes" in out
 
 
-def _register_sb3(algo, name):
+def _register_sb3(algo, name, experiment_id):
     import mlflow
 
     from vip.envs import BalanceEnv
@@ -202,7 +202,7 @@ def _register_sb3(algo, name):
 
     model = sb3_class(algo)("MlpPolicy", BalanceEnv(), seed=0, device="cpu",
                             policy_kwargs={"net_arch": [32, 32]}, learning_starts=10)
-    with mlflow.start_run():
+    with mlflow.start_run(experiment_id=experiment_id):  # as above
         log_sb3(model, {"algo": "sac" if algo == "sac" else "ddpg", "registered_name": name}, "quick")
 
 
@@ -218,8 +218,7 @@ def test_finetune_sb3_assistants(tmp_path, store, kind, algo):
     cfg = compose("finetune", ["study=hitl_sim", "assistant_key=R", f"data_dir={tmp_path}", *store,
                                "bc.epochs=20", "airl.timesteps=512", "airl.n_envs=2", "airl.gen_train_timesteps=64",
                                "evaluate.n_trials=2", "evaluate.duration_s=5"])
-    tracking.prepare_store(cfg["tracking"])
-    _register_sb3(algo, name)
+    _register_sb3(algo, name, tracking.prepare_store(cfg["tracking"]))
     cfg["study"]["assistants"]["R"] = {"label": name, "kind": kind,
                                        "policy": {"name": algo, "_target_": "vip.policies.rl.registered",
                                                   "model": f"models:/{name}@quick"}}
