@@ -80,6 +80,20 @@ def test_architecture_rebuilds_every_network_class():
         assert twin.architecture() == module.architecture()
 
 
+def test_rebuilding_a_model_leaves_torchs_generator_where_it_was(tmp_path):
+    """A network's or an SB3 policy's constructor draws initial weights; a load must not move the
+    generator, or a seeded warm start would depend on whether the process had loaded the model
+    before (the cache then builds nothing)."""
+    nets, sb3 = networks(), sb3_model("sac")
+    paths = [store.save_network(m, tmp_path / name) for name, m in nets.items()]
+    paths.append(store.save_sb3(sb3, tmp_path / "sac", "sac"))
+    for path in paths:
+        torch.manual_seed(0)
+        before = torch.get_rng_state()
+        store.load(path)
+        assert torch.equal(torch.get_rng_state(), before), path.name
+
+
 def test_every_kind_round_trips_with_a_signature_and_no_pickle(root):
     from vip.policies.dl import dl_policy
     from vip.policies.rl import registered

@@ -478,15 +478,21 @@ def spec_file(path: str | Path) -> Path | None:
 
 def load(path: str | Path) -> tuple[str, object]:
     """(spec file name, what it describes) of a model directory: a network (nn.Module), an SB3
-    policy, or PD gains (dict)."""
+    policy, or PD gains (dict).
+
+    Rebuilding leaves torch's random generator where it was: a module's constructor draws the
+    initial weights the saved ones then replace, and a model the process has loaded before comes
+    from a cache and draws nothing, so code that seeds torch and then loads (a VIP twin's warm
+    start) would otherwise get other numbers depending on what the process loaded earlier."""
     spec = spec_file(path)
     if spec is None:
         raise ModelFormatError(f"no {', '.join(SPECS)} in the model's files")
-    if spec.name == ARCHITECTURE:
-        return spec.name, load_network(spec.parent)
-    if spec.name == SB3_SPEC:
-        return spec.name, load_sb3_policy(spec.parent)
-    return spec.name, _read_spec(spec)
+    if spec.name not in (ARCHITECTURE, SB3_SPEC):
+        return spec.name, _read_spec(spec)
+    import torch  # lazy, as in network_example
+
+    with torch.random.fork_rng(devices=[]):
+        return spec.name, (load_network if spec.name == ARCHITECTURE else load_sb3_policy)(spec.parent)
 
 
 class _Predictor:
