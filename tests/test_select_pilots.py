@@ -181,3 +181,54 @@ def test_a_selection_registers_each_twin_with_the_spread_it_chose(tmp_path):
     moved = run(tmp_path, *args)
     assert "already FINISHED" not in moved.stdout and "[vip] solo" in moved.stdout
     assert run(tmp_path, *args, "n_trials=2").stdout.count("already FINISHED") == 0  # other settings: other key
+
+
+def _trained_selection(root: Path, data: Path, jobs: int) -> tuple[dict, str]:
+    """`twins` + `assistant` at smoke size in a store of its own, trained and flown by `jobs`
+    processes → ({role or instance: (network, spread, test MAE, weights)}, the lines the VIP twins
+    printed)."""
+    root.mkdir()
+    exp, store_args = store_at(root)
+    with mlflow.start_run(experiment_id=exp):
+        for seed, g in enumerate(GROUPS):  # the MARS twins, as a select stage leaves them
+            mv = registry.log_torch(zoo_network(g, seed), f"vip-dl-mlp-{g}-w0.2-mars")
+            point_role(f"vip-twin-{g}-mars", f"{g}_mars", mv, 1.0)
+    data_args = [f"data.mars.path={data}/mars/data_all.csv",
+                 f"data.mars.proficiency_path={data}/mars/overall_proficiency.csv",
+                 f"data.vip.path={data}/vip/vip_data_all.csv",
+                 f"data.vip.proficiency_path={data}/vip/vip_overall_proficiency.csv"]
+    r = run(root, "stages=[twins,assistant]", "n_trials=1", "confirm_trials=1", "confirm_top=1",
+            "duration_s=2", "spreads=[1,0.5]", "people_per_group=2", "vip_candidates=1", f"jobs={jobs}",
+            'train_overrides=["model.budget.quick.max_epochs=1","model.budget.quick.samples_per_epoch=5000"]',
+            f"report={root}/pilot_selection.md", *store_args, *data_args)
+    assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
+    mlflow.set_tracking_uri(store_args[0].split("=", 1)[1])
+    mlflow.set_registry_uri(store_args[0].split("=", 1)[1])
+    client = MlflowClient()
+    out = {}
+    for g in GROUPS:
+        card = twin_card(f"models:/vip-twin-{g}-vip@{g}_vip")
+        mv = registry.resolve(f"models:/{card.network}")
+        out[f"{g}_vip"] = (card.network, card.spread, client.get_run(mv.run_id).data.metrics["test_mae"],
+                           registry.load_torch(f"models:/{card.network}").state_dict())
+    (instance,) = client.search_model_versions("name = 'vip-dl-mlp-good-w0.2-mars' and tags.instance = 'assistant'")
+    out["assistant"] = (instance.version, None, client.get_run(instance.run_id).data.metrics["test_mae"],
+                        registry.load_torch(f"models:/{instance.name}/{instance.version}").state_dict())
+    return out, "\n".join(sorted(l for l in r.stdout.splitlines() if re.match(r"\[vip\] \w+_vip ", l)))
+
+
+def test_the_twins_and_the_assistant_instance_train_side_by_side_with_the_numbers_of_one_process(tmp_path):
+    """The twins and assistant stages' four trainings (a VIP twin per group, the Good assistant
+    instance) run in `jobs` processes at once: every model, spread and printed figure is the one
+    a single process gives."""
+    data = tmp_path / "data"
+    gen = subprocess.run([sys.executable, "-m", "vip.data.generate", "size=quick", f"out_dir={data}"],
+                         cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    assert gen.returncode == 0, gen.stderr[-2000:]
+    one, one_lines = _trained_selection(tmp_path / "one", data, jobs=1)
+    two, two_lines = _trained_selection(tmp_path / "two", data, jobs=2)
+    assert one_lines == two_lines and one_lines.count("_vip →") == 3, one_lines
+    assert one.keys() == two.keys() == {"good_vip", "med_vip", "bad_vip", "assistant"}
+    for k in one:
+        assert one[k][:3] == two[k][:3], k
+        assert all(torch.equal(one[k][3][n], two[k][3][n]) for n in one[k][3]), k

@@ -208,46 +208,85 @@ def _train_args(s: Settings) -> list[str]:
     return [f"profile={s.profile}", *s.train_overrides]
 
 
-def twins_stage(s: Settings, confirm_flights: SoloFlights, chosen: dict[str, ZooNetwork],
-                sources: dict[str, list[ZooNetwork]], refs: References) -> dict[str, Trained]:
-    """Train the VIP twins (each group's MARS candidates warm-started in turn), register the best."""
-    trained = {}
-    for g in GROUPS:
-        people, ids = synthetic_people("vip", g, s.population_seed, s.people_per_group)
-        per_person = confirm_flights.people([people])[0]
-        refs.people[("vip", g)] = (per_person, ", ".join(ids))  # the fidelity stage reuses this flight
-        ref = per_person.mean()
+def vip_twin_chain(s: Settings, g: str, candidates: list[ZooNetwork]) -> tuple[Trained, list[Trained], pd.DataFrame, str]:
+    """One group's VIP twin, in whichever process runs it: the group's VIP people flown, then its
+    MARS candidates warm-started in turn until one is within the tolerance (vip.twins.fit.pick_vip_twin),
+    each trained and flown at every spread. → (the best, every try, the people's per-person
+    features, who they are). Registers the trained networks; the role is pointed by the caller."""
+    tracking.prepare_store(s.tracking)  # in a worker process: the store's addresses
+    one_torch_thread()
+    flights = SoloFlights(s.physics, s.confirm_trials, s.duration_s, s.seed, 1, s.inference)
+    people, ids = synthetic_people("vip", g, s.population_seed, s.people_per_group)
+    per_person = flights.people([people])[0]
+    ref = per_person.mean()
 
-        def fit_and_fly(src: ZooNetwork, g=g, ref=ref) -> Trained:
-            out = train(model_overrides(src, "vip", SUBSET_OF_GROUP[g])
-                        + vip_twin_overrides(src, s.people_per_group, s.vip_lr)
-                        + [f"seed={s.seed}", *_train_args(s)], s.train_sections)
-            module = registry.load_torch(_uri(out.registered_name, out.version))
-            sp, _, by_spread = best_spread(
-                lambda xs: confirm_flights.twins([(module, f"{g}_vip", x) for x in xs]), ref, s.spreads)
-            out.spread, out.continued_from = sp, src.network
-            out.spread_flights = {x: {**f, "error": fidelity_error(f, ref)} for x, f in by_spread.items()}
-            out.error = out.spread_flights[sp]["error"]
-            print(f"[vip] {g}_vip from {src.network}: {out.registered_name} v{out.version}, "
-                  f"spread {sp:g} (" + ", ".join(f"{x:g}: {100 * f['error']:.0f} %"
-                                                 for x, f in out.spread_flights.items()) + ")")
-            return out
+    def fit_and_fly(src: ZooNetwork) -> Trained:
+        out = train(model_overrides(src, "vip", SUBSET_OF_GROUP[g])
+                    + vip_twin_overrides(src, s.people_per_group, s.vip_lr)
+                    + [f"seed={s.seed}", *_train_args(s)], s.train_sections)
+        module = registry.load_torch(_uri(out.registered_name, out.version))
+        sp, _, by_spread = best_spread(lambda xs: flights.twins([(module, f"{g}_vip", x) for x in xs]), ref, s.spreads)
+        out.spread, out.continued_from = sp, src.network
+        out.spread_flights = {x: {**f, "error": fidelity_error(f, ref)} for x, f in by_spread.items()}
+        out.error = out.spread_flights[sp]["error"]
+        return out
 
-        best, tried = pick_vip_twin(sources.get(g) or [chosen[g]], fit_and_fly, s.vip_candidates, s.tolerance)
-        mv = registry.resolve(_uri(best.registered_name, best.version))
-        point_role(Model.twin(g, "vip"), f"{g}_vip", mv, best.spread)
-        print(f"[vip] {g}_vip → {mv.name} v{mv.version} (from {best.continued_from}), spread {best.spread:g}")
-        for k, out in enumerate(tried, 1):
-            trained[f"{g}_vip" if out is best else f"{g}_vip try {k} (not chosen)"] = out
-    return trained
+    best, tried = pick_vip_twin(candidates, fit_and_fly, s.vip_candidates, s.tolerance)
+    return best, tried, per_person, ", ".join(ids)
+
+
+def point_vip_twin(g: str, best: Trained, tried: list[Trained]) -> dict[str, Trained]:
+    """Say what a group's VIP twin chain tried, point the role at its best; → the summary's rows."""
+    for out in tried:
+        print(f"[vip] {g}_vip from {out.continued_from}: {out.registered_name} v{out.version}, spread {out.spread:g} ("
+              + ", ".join(f"{x:g}: {100 * f['error']:.0f} %" for x, f in out.spread_flights.items()) + ")")
+    mv = registry.resolve(_uri(best.registered_name, best.version))
+    point_role(Model.twin(g, "vip"), f"{g}_vip", mv, best.spread)
+    print(f"[vip] {g}_vip → {mv.name} v{mv.version} (from {best.continued_from}), spread {best.spread:g}")
+    return {f"{g}_vip" if out is best else f"{g}_vip try {k} (not chosen)": out for k, out in enumerate(tried, 1)}
 
 
 def assistant_stage(s: Settings, good: ZooNetwork) -> Trained:
     """The Good architecture retrained on MARS Good data with seed + 1: the assistant of that
     architecture then loads a network distinct from the pilot (alias good_mars stays put)."""
+    tracking.prepare_store(s.tracking)  # in a worker process: the store's addresses
+    one_torch_thread()
     out = train(model_overrides(good, "mars", "good") + [f"seed={s.seed + 1}", *_train_args(s)], s.train_sections)
     mark_assistant_instance(out)
     return out
+
+
+def trainings(s: Settings, chosen: dict[str, ZooNetwork], sources: dict[str, list[ZooNetwork]],
+              refs: References) -> dict[str, Trained]:
+    """The twins and assistant stages (as `s.stages` says), their trainings run side by side.
+
+    Why side by side: each of the four (a VIP twin per group, the assistant instance) trains on
+    one thread, and none reads another's result, so `s.jobs` processes run them at once (the
+    assistant first: it is the longest that never retries). Each is seeded on its own and trains
+    and flies on one thread, so the models and figures are the same with one process or several;
+    the roles are pointed here afterwards, in group order."""
+    tasks = []
+    if "assistant" in s.stages:
+        tasks.append(("assistant", assistant_stage, (s, chosen["good"])))
+    if "twins" in s.stages:
+        tasks += [(g, vip_twin_chain, (s, g, sources.get(g) or [chosen[g]])) for g in GROUPS]
+    n = min(s.jobs, len(tasks))
+    if n <= 1:
+        done = [fn(*args) for _, fn, args in tasks]
+    else:
+        from joblib import Parallel, delayed  # lazy, as in vip.solo_flights
+
+        done = Parallel(n_jobs=n, backend="loky")(delayed(fn)(*args) for _, fn, args in tasks)
+    results = dict(zip([name for name, _, _ in tasks], done))
+    trained = {}
+    for g in GROUPS:
+        if g in results:
+            best, tried, per_person, ids = results[g]
+            refs.people[("vip", g)] = (per_person, ids)  # the fidelity stage reuses this flight
+            trained.update(point_vip_twin(g, best, tried))
+    if "assistant" in results:
+        trained["good assistant instance"] = results["assistant"]
+    return trained
 
 
 def fidelity_stage(s: Settings, confirm_flights: SoloFlights, refs: References) -> dict[str, TwinFidelity]:
@@ -309,11 +348,7 @@ def run(s: Settings) -> Summary | None:
         selection, chosen, sources = select_stage(s, flights, confirm_flights, refs)
     else:
         chosen = registered_mars_twins()
-    trained = {}
-    if "twins" in s.stages:
-        trained.update(twins_stage(s, confirm_flights, chosen, sources, refs))
-    if "assistant" in s.stages:
-        trained["good assistant instance"] = assistant_stage(s, chosen["good"])
+    trained = trainings(s, chosen, sources, refs)
     fidelity = fidelity_stage(s, confirm_flights, refs) if "fidelity" in s.stages else {}
     if selection is None:
         selection = previous_selection(s.report)
