@@ -23,7 +23,6 @@ import os
 import shutil
 import sys
 import tempfile
-
 from pathlib import Path
 
 import pytest

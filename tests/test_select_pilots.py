@@ -202,9 +202,7 @@ def _trained_selection(root: Path, data: Path, jobs: int) -> tuple[dict, str]:
             'train_overrides=["model.budget.quick.max_epochs=1","model.budget.quick.samples_per_epoch=5000"]',
             f"report={root}/pilot_selection.md", *store_args, *data_args)
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
-    mlflow.set_tracking_uri(store_args[0].split("=", 1)[1])
-    mlflow.set_registry_uri(store_args[0].split("=", 1)[1])
-    client = MlflowClient()
+    client = MlflowClient()  # of this store: store_at pointed MLflow at it
     out = {}
     for g in GROUPS:
         card = twin_card(f"models:/vip-twin-{g}-vip@{g}_vip")

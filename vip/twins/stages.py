@@ -213,8 +213,6 @@ def vip_twin_chain(s: Settings, g: str, candidates: list[ZooNetwork]) -> tuple[T
     MARS candidates warm-started in turn until one is within the tolerance (vip.twins.fit.pick_vip_twin),
     each trained and flown at every spread. → (the best, every try, the people's per-person
     features, who they are). Registers the trained networks; the role is pointed by the caller."""
-    tracking.prepare_store(s.tracking)  # in a worker process: the store's addresses
-    one_torch_thread()
     flights = SoloFlights(s.physics, s.confirm_trials, s.duration_s, s.seed, 1, s.inference)
     people, ids = synthetic_people("vip", g, s.population_seed, s.people_per_group)
     per_person = flights.people([people])[0]
@@ -249,11 +247,17 @@ def point_vip_twin(g: str, best: Trained, tried: list[Trained]) -> dict[str, Tra
 def assistant_stage(s: Settings, good: ZooNetwork) -> Trained:
     """The Good architecture retrained on MARS Good data with seed + 1: the assistant of that
     architecture then loads a network distinct from the pilot (alias good_mars stays put)."""
-    tracking.prepare_store(s.tracking)  # in a worker process: the store's addresses
-    one_torch_thread()
     out = train(model_overrides(good, "mars", "good") + [f"seed={s.seed + 1}", *_train_args(s)], s.train_sections)
     mark_assistant_instance(out)
     return out
+
+
+def _training_task(fn, s: Settings, *args):
+    """`fn(s, *args)` in whichever process runs it: a worker first points MLflow at the store and
+    takes one torch thread, as the selection's own process did."""
+    tracking.prepare_store(s.tracking)
+    one_torch_thread()
+    return fn(s, *args)
 
 
 def trainings(s: Settings, chosen: dict[str, ZooNetwork], sources: dict[str, list[ZooNetwork]],
@@ -276,7 +280,7 @@ def trainings(s: Settings, chosen: dict[str, ZooNetwork], sources: dict[str, lis
     else:
         from joblib import Parallel, delayed  # lazy, as in vip.solo_flights
 
-        done = Parallel(n_jobs=n, backend="loky")(delayed(fn)(*args) for _, fn, args in tasks)
+        done = Parallel(n_jobs=n, backend="loky")(delayed(_training_task)(fn, *args) for _, fn, args in tasks)
     results = dict(zip([name for name, _, _ in tasks], done))
     trained = {}
     for g in GROUPS:
